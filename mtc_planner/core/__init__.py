@@ -1,0 +1,1 @@
+"""Numerics core: arm model, planners, metrics and targets (numpy/scipy only, no ROS)."""
