@@ -1,3 +1,5 @@
+# Copyright 2026 mtc_planner developers
+# SPDX-License-Identifier: Apache-2.0
 """Tests for mtc_planner.core.arm and mtc_planner.core.forces."""
 
 import numpy as np

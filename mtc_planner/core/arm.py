@@ -1,3 +1,5 @@
+# Copyright 2026 mtc_planner developers
+# SPDX-License-Identifier: Apache-2.0
 """Planar n-link arm: parameters, kinematics, dynamics and analytic partial derivatives.
 
 Conventions (Uno, Kawato & Suzuki 1989, Fig. 2): the shoulder is at the origin, theta_1 is

@@ -1,3 +1,5 @@
+# Copyright 2026 mtc_planner developers
+# SPDX-License-Identifier: Apache-2.0
 """External hand forces and the arm's environment (gravity, payload, hand force).
 
 A hand force is any object with the :class:`HandForce` interface: the force on the hand
