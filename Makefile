@@ -1,0 +1,68 @@
+# mtc_planner: set-up, test, demo and benchmark entry points.
+#
+#   make demo    sets itself up on first use, then runs the full system on the simulated arm,
+#                recorded to MCAP under runs/
+#   make test    sets itself up on first use, then runs the whole test suite
+#
+# Set-up installs requirements.txt into .venv, builds the interface package msg_defs/ into it,
+# and installs this package in editable mode. Stamps make a second run start within seconds.
+
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+
+# DDS discovery stays on this machine, on a domain of its own for every make invocation.
+export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+ROS_DOMAIN_ID ?= $(shell shuf -i 1-100 -n 1)
+export ROS_DOMAIN_ID
+unexport ROS_LOCALHOST_ONLY
+
+MSG_SRCS := $(shell find msg_defs -type f -not -path '*/__pycache__/*')
+PYTEST_ARGS ?=
+
+.PHONY: setup test test-fast demo bench soak reproduce lint clean-shm clean
+
+setup: $(VENV)/.stamp-pkg
+
+$(VENV)/.stamp-deps: requirements.txt
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.txt
+	touch $@
+
+$(VENV)/.stamp-msgs: $(VENV)/.stamp-deps $(MSG_SRCS) tools/build_msgs.sh
+	tools/build_msgs.sh $(VENV)
+	touch $@
+
+$(VENV)/.stamp-pkg: $(VENV)/.stamp-msgs setup.py setup.cfg package.xml
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps \
+		--no-build-isolation -e .
+	touch $@
+
+test: setup
+	$(BIN)/python -m pytest test $(PYTEST_ARGS); rc=$$?; \
+		$(BIN)/python -m mtc_planner.ros.dds_env; exit $$rc
+
+test-fast: setup
+	$(BIN)/python -m pytest test -m 'not slow' $(PYTEST_ARGS)
+
+demo: setup
+	$(BIN)/mtc-demo --out runs
+
+bench: setup
+	$(BIN)/python bench/run_all.py --out bench/results.json
+
+soak: setup
+	$(BIN)/python bench/soak.py --out bench/soak_report.json
+
+reproduce: setup
+	$(BIN)/mtc-reproduce --out docs/figures
+
+lint: setup
+	$(BIN)/python -m pytest test/test_lint.py
+
+clean-shm:
+	$(BIN)/python -m mtc_planner.ros.dds_env
+
+clean:
+	rm -rf build install log $(VENV)

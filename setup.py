@@ -1,0 +1,40 @@
+# Copyright 2026 mtc_planner developers
+# SPDX-License-Identifier: Apache-2.0
+"""Build script of the mtc_planner ament_python package."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'mtc_planner'
+
+# Console scripts: nodes (ros2 run mtc_planner <node>) and the command-line tools.
+console_scripts = [
+]
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'test.*', 'bench', 'bench.*']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/launch', glob('launch/*.py')),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'mcap', 'mcap-ros2-support'],
+    extras_require={
+        'test': ['pytest', 'hypothesis'],
+        'plot': ['matplotlib'],
+        'fast': ['numba'],
+    },
+    zip_safe=True,
+    maintainer='mtc_planner developers',
+    maintainer_email='mtc-planner@example.org',
+    description=(
+        'Minimum-jerk and minimum torque-change arm movement planning and learning '
+        'as ROS 2 nodes.'
+    ),
+    license='Apache-2.0',
+    entry_points={'console_scripts': console_scripts},
+)

@@ -1,0 +1,56 @@
+# Copyright 2026 mtc_planner developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Session-wide test set-up: local-only DDS discovery, a domain of our own, numpy state.
+
+The environment is set here, at import, because rclpy reads it when a context is created and
+every subprocess a test starts inherits it.
+"""
+
+import os
+import random
+
+import numpy as np
+import pytest
+
+from mtc_planner.ros.dds_env import clean_stale_shm, local_ros_env
+
+# A domain per test session keeps parallel runs on this machine (other developers, CI) apart.
+# ROS_DOMAIN_ID set by the caller (the Makefile draws one) is kept.
+os.environ.update(local_ros_env(rng=random.Random()))
+
+
+@pytest.fixture(autouse=True)
+def _restore_numpy_state():
+    """Restore numpy's floating-point error handling and print options after every test."""
+    err = np.geterr()
+    printopts = np.get_printoptions()
+    yield
+    np.seterr(**err)
+    np.set_printoptions(**printopts)
+
+
+@pytest.fixture
+def ros_env():
+    """Environment for ROS subprocesses: the session's local-only discovery settings."""
+    return local_ros_env()
+
+
+@pytest.fixture
+def rclpy_context():
+    """Yield an initialised rclpy context of the test's own, shut down afterwards."""
+    import rclpy
+    from rclpy.context import Context
+
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        yield context
+    finally:
+        if context.ok():
+            rclpy.shutdown(context=context)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """Remove Fast DDS shm files left by processes the tests killed on purpose."""
+    clean_stale_shm()
