@@ -1,0 +1,597 @@
+# Copyright 2026 mtc_planner developers
+# SPDX-License-Identifier: Apache-2.0
+"""Iterative learning of the minimum torque-change command on a plant (Uno et al. 1989).
+
+The scheme of Uno, Kawato & Suzuki (1989), section 5 and Appendix (eqs. A.1 to A.10),
+in a form that converges (derivation and measurements: ``docs/ilc.md``). It never
+evaluates a dynamics model: everything it knows about the arm comes from measured
+rollouts of a :class:`Plant`. Per iteration it moves the plant once with the current
+torque profile and 3n times from the perturbed initial states ``x0 + eps_j e_j``
+(eq. A.7), forms the fundamental matrix ``Dx(t)`` of the variational equation (eq. A.8),
+and sets the next command from the costate ``psi(t) = Dx(t)^-T alpha`` (eq. A.10),
+``u = psi_z`` (eq. A.3), with
+
+    Q(t)  = Dx(t)^-1 B,          B = [0; 0; I]  (u = dz/dt drives only z)
+    W     = int Q Q^T dt          (Gramian of the measured fundamental matrix)
+    alpha = W^-1 int Q u dt  +  gamma W^-1 Dx(t_f)^-1 E,     E = X_f - X(t_f),
+
+that is, the least-squares costate of the command just executed plus the slowed-down
+Newton correction of the terminal error (eqs. 5.9 to 5.11 with ``dE/dalpha = -Dx(t_f) W``).
+
+Plant interface
+---------------
+State ``X = (theta, theta_dot, z)``, shape (3n,), rad, rad/s, N m. A command is a torque
+profile ``z`` sampled at the times ``t`` (shape (N, n), N m), which the plant plays
+*piecewise linearly* between samples, so that ``u = dz/dt`` is constant on each interval
+``[t_k, t_k+1]``. The plant starts from ``x0`` (its actuator torque is ``x0[2n:]``, equal
+to ``z[0]``) at ``t[0]`` and returns the measured state at the same times, shape (N, 3n),
+whose last n columns are the torque actually applied (the ``effort`` of ROS
+``joint_states``). A plant over a ROS simulator implements :meth:`Plant.rollout` as:
+reset the simulator to ``x0``, send ``z`` as a feed-forward torque profile, collect the
+``joint_states`` samples at ``t`` (1 kHz); it must raise (for example ``TimeoutError``)
+rather than block forever when the simulator stops answering.
+"""
+
+from __future__ import annotations
+
+import enum
+import time
+import warnings
+from dataclasses import dataclass, field
+from typing import Callable, Iterator, Optional, Protocol, runtime_checkable
+
+import numpy as np
+from scipy.linalg import solve_triangular
+from scipy.optimize import OptimizeResult
+
+__all__ = [
+    'Plant', 'BatchPlant', 'IlcStatus', 'IlcProblem', 'IlcIteration', 'IlcResult',
+    'IlcLearner', 'learn', 'torque_change_cost',
+]
+
+# Reciprocal condition number of Dx(t) or of the Gramian factor below which the measured
+# linearisation is treated as singular (the update would amplify measurement error by
+# more than 1e12).
+_RCOND_MIN = 1e-12
+
+# Relative tolerance for "z[0] equals the initial torque x0[2n:]".
+_Z0_RTOL = 1e-9
+
+
+@runtime_checkable
+class Plant(Protocol):
+    """Something that moves: initial state and torque profile in, measured states out."""
+
+    def rollout(self, x0: np.ndarray, t: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """Move from ``x0`` under the torque profile ``z`` and return the measured states.
+
+        Parameters
+        ----------
+        x0 : ndarray, shape (3n,)
+            Initial state (theta rad, theta_dot rad/s, z N m); ``x0[2n:] == z[0]``.
+        t : ndarray, shape (N,)
+            Strictly increasing sample times, s.
+        z : ndarray, shape (N, n)
+            Actuator torque at ``t``, N m, played piecewise linearly between samples.
+
+        Returns
+        -------
+        ndarray, shape (N, 3n)
+            Measured state at ``t``. Raises any exception on failure.
+        """
+
+
+@runtime_checkable
+class BatchPlant(Plant, Protocol):
+    """A plant that can run several independent rollouts at once (in-process models)."""
+
+    def rollout_batch(self, x0: np.ndarray, t: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """Run ``m`` rollouts: ``x0`` (m, 3n), ``z`` (m, N, n) -> states (m, N, 3n)."""
+
+
+class IlcStatus(enum.IntEnum):
+    """Termination status of a learning run (``IlcResult.status``)."""
+
+    CONVERGED = 0
+    MAX_ITERATIONS = 1
+    ROLLOUT_FAILED = 2
+    TIMEOUT = 3
+    NUMERICAL_FAILURE = 4
+    ABORTED = 5
+
+
+_MESSAGES = {
+    IlcStatus.CONVERGED: 'terminal error and command change within tolerances',
+    IlcStatus.MAX_ITERATIONS: 'maximum number of iterations reached',
+    IlcStatus.ROLLOUT_FAILED: 'a rollout failed',
+    IlcStatus.TIMEOUT: 'wall-time limit reached',
+    IlcStatus.NUMERICAL_FAILURE: 'measured linearisation is singular or not finite',
+    IlcStatus.ABORTED: 'aborted by the caller',
+}
+
+
+def torque_change_cost(t: np.ndarray, z: np.ndarray) -> float:
+    """Return C_T (eq. 2.3) of a torque profile played piecewise linearly, N^2 m^2 s^-1.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Sample times, s.
+    z : ndarray, shape (N, n)
+        Torque at ``t``, N m.
+
+    Returns
+    -------
+    float
+        ``0.5 * sum_k |z[k+1] - z[k]|^2 / (t[k+1] - t[k])``, exact for the linear pieces.
+    """
+    dt = np.diff(t)
+    return float(0.5 * np.sum(np.diff(z, axis=0) ** 2 / dt[:, None]))
+
+
+def _as_array(name: str, value, shape: tuple) -> np.ndarray:
+    """Return ``value`` as a finite float array of ``shape``, or raise naming ``name``."""
+    arr = np.array(value, dtype=float)
+    if arr.shape != shape:
+        raise ValueError(f'{name} must have shape {shape}, got {arr.shape}')
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f'{name} must be finite')
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class IlcProblem:
+    """A movement to learn: from ``x0`` to ``xf`` over the sample times ``t``.
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Strictly increasing sample times of the command and the measurements, s
+        (N >= 2; the simulator's rate is 1 kHz, so typically a 1 ms grid).
+    x0 : array_like, shape (3n,)
+        Initial state (theta rad, theta_dot rad/s, z N m).
+    xf : array_like, shape (3n,)
+        Target terminal state X_f (eq. 5.4); its torque part is the holding torque at the
+        goal (zero in a free horizontal plane), which the caller supplies.
+    hand : callable
+        ``hand(theta)`` with theta of shape (M, n) returns hand positions, shape (M, d), m.
+        Kinematics only, used to report the terminal position error and the hand path.
+    initial_torque : array_like, shape (N, n), optional
+        First command (for example minimum-jerk inverse dynamics, or a planner's plan);
+        ``initial_torque[0]`` must equal ``x0[2n:]``. Default: ``alpha = 0``, i.e. the
+        torque held constant at ``x0[2n:]``.
+    """
+
+    t: np.ndarray
+    x0: np.ndarray
+    xf: np.ndarray
+    hand: Callable[[np.ndarray], np.ndarray]
+    initial_torque: Optional[np.ndarray] = None
+
+    def __post_init__(self):
+        t = np.array(self.t, dtype=float)
+        if t.ndim != 1 or t.size < 2:
+            raise ValueError(f't must be a 1-D array of at least 2 times, got shape {t.shape}')
+        if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+            raise ValueError('t must be finite and strictly increasing')
+        t.setflags(write=False)
+        object.__setattr__(self, 't', t)
+        x0 = np.array(self.x0, dtype=float)
+        if x0.ndim != 1 or x0.size == 0 or x0.size % 3:
+            raise ValueError(f'x0 must have shape (3n,), got {x0.shape}')
+        n = x0.size // 3
+        object.__setattr__(self, 'x0', _as_array('x0', x0, (3 * n,)))
+        object.__setattr__(self, 'xf', _as_array('xf', self.xf, (3 * n,)))
+        if not callable(self.hand):
+            raise ValueError('hand must be callable')
+        p = np.asarray(self.hand(np.stack([self.x0[:n], self.xf[:n]])), dtype=float)
+        if p.ndim != 2 or p.shape[0] != 2:
+            raise ValueError(f'hand must map (M, {n}) angles to (M, d) positions, '
+                             f'got shape {p.shape} for M = 2')
+        if self.initial_torque is not None:
+            z = _as_array('initial_torque', self.initial_torque, (t.size, n))
+            z0 = self.x0[2 * n:]
+            if np.any(np.abs(z[0] - z0) > _Z0_RTOL * (1.0 + np.abs(z0))):
+                raise ValueError(f'initial_torque[0] must equal the initial torque x0[2n:] = '
+                                 f'{z0.tolist()}, got {z[0].tolist()}')
+            object.__setattr__(self, 'initial_torque', z)
+
+    @property
+    def n(self) -> int:
+        """Return the number of joints."""
+        return self.x0.size // 3
+
+    def first_command(self) -> np.ndarray:
+        """Return the initial torque profile, shape (N, n), N m."""
+        if self.initial_torque is not None:
+            return np.array(self.initial_torque)
+        return np.tile(self.x0[2 * self.n:], (self.t.size, 1))
+
+
+@dataclass(frozen=True)
+class IlcIteration:
+    """What one iteration measured on the nominal rollout of its command.
+
+    Attributes
+    ----------
+    iteration : int
+        0 for the initial command, k for the command after k updates.
+    position_error : float
+        Distance of the measured terminal hand position from the goal, m.
+    state_error : float
+        Euclidean norm of E = X_f - X(t_f) (mixed units: rad, rad/s, N m).
+    cost : float
+        C_T of the executed movement (from the measured torque), N^2 m^2 s^-1.
+    step : float
+        Relative L2 change of u = dz/dt from the previous command (inf at iteration 0).
+    rollouts : int
+        Rollouts run so far, this one included.
+    wall_time : float
+        Seconds since the run started.
+    torque : ndarray, shape (N, n)
+        The command, N m.
+    states : ndarray, shape (N, 3n)
+        Measured states.
+    hand : ndarray, shape (N, d)
+        Measured hand path, m.
+    """
+
+    iteration: int
+    position_error: float
+    state_error: float
+    cost: float
+    step: float
+    rollouts: int
+    wall_time: float
+    torque: np.ndarray = field(repr=False)
+    states: np.ndarray = field(repr=False)
+    hand: np.ndarray = field(repr=False)
+
+
+class IlcResult(OptimizeResult):
+    """Result of a learning run (a :class:`scipy.optimize.OptimizeResult`).
+
+    Attributes
+    ----------
+    x : ndarray, shape (N, n)
+        The learned torque profile (the last command measured), N m.
+    t : ndarray, shape (N,)
+        Sample times, s.
+    states : ndarray, shape (N, 3n)
+        Its measured states; ``hand`` (N, d) its hand path, m.
+    alpha : ndarray, shape (3n,)
+        Initial costate that generated ``x`` (NaN if ``x`` is the initial command).
+    cost, position_error, state_error : float
+        C_T, terminal hand error (m) and terminal state error norm of ``x``.
+    success : bool
+    status : IlcStatus
+    message : str
+    nit : int
+        Command updates made; ``nrollouts`` rollouts run; ``wall_time`` s.
+    history : list of IlcIteration
+        One entry per measured command (Fig. 9).
+    """
+
+
+class IlcLearner:
+    """Step-by-step learning controller; iterate over it to get one record per iteration.
+
+    Parameters
+    ----------
+    plant : Plant
+        The arm (or any system) to learn on; :class:`BatchPlant` s run the 3n
+        perturbed rollouts of an iteration in one call.
+    problem : IlcProblem
+        Movement and initial command.
+    gamma : float
+        Slowdown factor of the Newton correction, 0 < gamma <= 1 (Uno et al.: 0.4).
+    eps : float or array_like, shape (3n,)
+        Initial-state perturbations eps_j of eq. A.7 (rad, rad/s, N m), positive.
+    difference : {'forward', 'central'}
+        'forward' is eq. A.7 (3n + 1 rollouts per iteration); 'central' also moves from
+        ``x0 - eps_j e_j`` (6n + 1 rollouts) and removes the O(eps) bias.
+    max_iter : int
+        Maximum number of command updates.
+    tol_position : float
+        Terminal hand position tolerance, m.
+    tol_state : float
+        Tolerance on the norm of the terminal state error E.
+    tol_step : float
+        Tolerance on the relative change of u between consecutive commands.
+    max_wall_time : float, optional
+        Wall-time budget, s, checked before every plant call (a plant call itself must
+        time out on its own).
+
+    Notes
+    -----
+    A run converges when the measured command meets all three tolerances; the first
+    command always gets at least one update, since hitting the goal says nothing about
+    optimality. Any exception raised by the plant, or a returned array of the wrong
+    shape or not finite, ends the run with ``IlcStatus.ROLLOUT_FAILED``.
+    """
+
+    def __init__(self, plant: Plant, problem: IlcProblem, *, gamma: float = 1.0,
+                 eps=1e-6, difference: str = 'forward', max_iter: int = 20,
+                 tol_position: float = 1e-4, tol_state: float = 1e-3,
+                 tol_step: float = 1e-3, max_wall_time: Optional[float] = None):
+        if not callable(getattr(plant, 'rollout', None)):
+            raise ValueError('plant must have a rollout(x0, t, z) method')
+        if not isinstance(problem, IlcProblem):
+            raise ValueError(f'problem must be an IlcProblem, got {type(problem).__name__}')
+        n3 = 3 * problem.n
+        if not (np.isfinite(gamma) and 0.0 < gamma <= 1.0):
+            raise ValueError(f'gamma must be in (0, 1], got {gamma}')
+        eps_arr = np.broadcast_to(np.asarray(eps, dtype=float), (n3,)).copy() \
+            if np.ndim(eps) == 0 else np.array(eps, dtype=float)
+        if eps_arr.shape != (n3,) or not np.all(np.isfinite(eps_arr)) or np.any(eps_arr <= 0):
+            raise ValueError(f'eps must be a positive scalar or shape ({n3},), got {eps!r}')
+        if difference not in ('forward', 'central'):
+            raise ValueError(f"difference must be 'forward' or 'central', got {difference!r}")
+        if int(max_iter) != max_iter or max_iter < 1:
+            raise ValueError(f'max_iter must be a positive integer, got {max_iter}')
+        for name, value in (('tol_position', tol_position), ('tol_state', tol_state),
+                            ('tol_step', tol_step)):
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f'{name} must be positive, got {value}')
+        if max_wall_time is not None and not (max_wall_time > 0):
+            raise ValueError(f'max_wall_time must be positive, got {max_wall_time}')
+        self.plant = plant
+        self.problem = problem
+        self.gamma = float(gamma)
+        self.eps = eps_arr
+        self.difference = difference
+        self.max_iter = int(max_iter)
+        self.tol_position = float(tol_position)
+        self.tol_state = float(tol_state)
+        self.tol_step = float(tol_step)
+        self.max_wall_time = max_wall_time
+
+        n = problem.n
+        self._b = np.zeros((n3, n))
+        self._b[2 * n:] = np.eye(n)
+        self._dt = np.diff(problem.t)
+        self._hand_goal = np.asarray(problem.hand(problem.xf[None, :n]), dtype=float)[0]
+        self._z = problem.first_command()
+        self._alpha = np.full(n3, np.nan)
+        self._previous_u = None
+        self._history: list[IlcIteration] = []
+        self._rollouts = 0
+        self._t_start = None
+        self._status = None
+        self._detail = ''
+
+    # -- public API --------------------------------------------------------------------
+
+    @property
+    def done(self) -> bool:
+        """Return True once the run has ended (converged, failed or aborted)."""
+        return self._status is not None
+
+    @property
+    def history(self) -> list:
+        """Return the iterations measured so far (list of :class:`IlcIteration`)."""
+        return list(self._history)
+
+    def __iter__(self) -> Iterator[IlcIteration]:
+        """Yield one :class:`IlcIteration` per measured command until the run ends."""
+        while not self.done:
+            record = self.step()
+            if record is not None:
+                yield record
+
+    def step(self) -> Optional[IlcIteration]:
+        """Measure the current command and, unless the run ends, compute the next one.
+
+        Returns
+        -------
+        IlcIteration or None
+            The record of the command just measured, or None if the run ended before
+            the nominal rollout (failure, timeout, or already done).
+        """
+        if self.done:
+            return None
+        if self._t_start is None:
+            self._t_start = time.monotonic()
+        problem = self.problem
+        states = self._run([problem.x0], [self._z])
+        if states is None:
+            return None
+        record = self._record(states[0])
+        self._history.append(record)
+        if (record.position_error <= self.tol_position and record.state_error <= self.tol_state
+                and record.step <= self.tol_step):
+            self._finish(IlcStatus.CONVERGED)
+        elif record.iteration >= self.max_iter:
+            self._finish(IlcStatus.MAX_ITERATIONS)
+        else:
+            self._update(states[0])
+        return record
+
+    def abort(self, reason: str = '') -> None:
+        """End the run now (for example on a caller's timeout); the result keeps the best."""
+        if not self.done:
+            self._finish(IlcStatus.ABORTED, reason)
+
+    def result(self) -> IlcResult:
+        """Return the result so far (the last measured command), as an :class:`IlcResult`."""
+        status = self._status if self._status is not None else IlcStatus.ABORTED
+        message = _MESSAGES[status] + (f': {self._detail}' if self._detail else '')
+        if self._status is None:
+            message = 'run not finished'
+        n = self.problem.n
+        if self._history:
+            last = self._history[-1]
+            torque, states, hand = last.torque, last.states, last.hand
+            extras = dict(cost=last.cost, position_error=last.position_error,
+                          state_error=last.state_error)
+        else:
+            torque = self._z
+            states = np.full((self.problem.t.size, 3 * n), np.nan)
+            hand = np.full((self.problem.t.size, self._hand_goal.size), np.nan)
+            extras = dict(cost=np.nan, position_error=np.nan, state_error=np.nan)
+        alpha = self._alpha if self._history and self._history[-1].iteration > 0 \
+            else np.full(3 * n, np.nan)
+        return IlcResult(
+            x=np.array(torque), t=np.array(self.problem.t), states=np.array(states),
+            hand=np.array(hand), alpha=np.array(alpha), success=status == IlcStatus.CONVERGED,
+            status=status, message=message,
+            nit=self._history[-1].iteration if self._history else 0,
+            nrollouts=self._rollouts, wall_time=self._elapsed(),
+            history=list(self._history), **extras)
+
+    # -- internals ---------------------------------------------------------------------
+
+    def _elapsed(self) -> float:
+        return 0.0 if self._t_start is None else time.monotonic() - self._t_start
+
+    def _finish(self, status: IlcStatus, detail: str = '') -> None:
+        self._status = status
+        self._detail = detail
+
+    def _run(self, x0s, zs) -> Optional[np.ndarray]:
+        """Run rollouts; return states (m, N, 3n), or None after ending the run on failure."""
+        if self.max_wall_time is not None and self._elapsed() > self.max_wall_time:
+            self._finish(IlcStatus.TIMEOUT, f'{self._elapsed():.3f} s > {self.max_wall_time} s')
+            return None
+        t = self.problem.t
+        expected = (len(x0s), t.size, 3 * self.problem.n)
+        try:
+            if len(x0s) > 1 and callable(getattr(self.plant, 'rollout_batch', None)):
+                out = np.asarray(self.plant.rollout_batch(np.array(x0s), t, np.array(zs)),
+                                 dtype=float)
+            else:
+                out = np.array([np.asarray(self.plant.rollout(x0, t, z), dtype=float)
+                                for x0, z in zip(x0s, zs)])
+        except Exception as exc:  # noqa: BLE001 -- any plant failure ends the run, reported
+            self._rollouts += len(x0s)
+            self._finish(IlcStatus.ROLLOUT_FAILED, f'{type(exc).__name__}: {exc}')
+            return None
+        self._rollouts += len(x0s)
+        if out.shape != expected:
+            self._finish(IlcStatus.ROLLOUT_FAILED,
+                         f'plant returned shape {out.shape}, expected {expected}')
+            return None
+        if not np.all(np.isfinite(out)):
+            self._finish(IlcStatus.ROLLOUT_FAILED, 'plant returned non-finite states')
+            return None
+        return out
+
+    def _record(self, states: np.ndarray) -> IlcIteration:
+        problem = self.problem
+        n = problem.n
+        hand = np.asarray(problem.hand(states[:, :n]), dtype=float)
+        u = np.diff(self._z, axis=0) / self._dt[:, None]
+        if self._previous_u is None:
+            step = np.inf
+        else:
+            change = np.sqrt(np.sum((u - self._previous_u) ** 2 * self._dt[:, None]))
+            size = np.sqrt(np.sum(u ** 2 * self._dt[:, None]))
+            step = float(change / size) if size > 0 else (0.0 if change == 0 else np.inf)
+        self._previous_u = u
+        return IlcIteration(
+            iteration=len(self._history),
+            position_error=float(np.linalg.norm(hand[-1] - self._hand_goal)),
+            state_error=float(np.linalg.norm(problem.xf - states[-1])),
+            cost=torque_change_cost(problem.t, states[:, 2 * n:]),
+            step=step, rollouts=self._rollouts, wall_time=self._elapsed(),
+            torque=np.array(self._z), states=np.array(states), hand=hand)
+
+    def _fundamental_matrix(self, nominal: np.ndarray) -> Optional[np.ndarray]:
+        """Measure Dx(t) (N, 3n, 3n) by eq. A.7/A.8; None after ending the run on failure."""
+        problem = self.problem
+        n3 = 3 * problem.n
+        n = problem.n
+        signs = (1.0,) if self.difference == 'forward' else (1.0, -1.0)
+        x0s, zs = [], []
+        for sign in signs:
+            for j in range(n3):
+                x0 = problem.x0.copy()
+                x0[j] += sign * self.eps[j]
+                z = self._z.copy()
+                if j >= 2 * n:
+                    # A perturbed initial torque under the same u = dz/dt shifts the
+                    # whole profile.
+                    z[:, j - 2 * n] += sign * self.eps[j]
+                x0s.append(x0)
+                zs.append(z)
+        states = self._run(x0s, zs)
+        if states is None:
+            return None
+        if self.difference == 'forward':
+            dx = (states - nominal) / self.eps[:, None, None]
+        else:
+            dx = (states[:n3] - states[n3:]) / (2.0 * self.eps[:, None, None])
+        return np.transpose(dx, (1, 2, 0))
+
+    def _update(self, nominal: np.ndarray) -> None:
+        """Replace the command by the costate command of the next iterate."""
+        problem = self.problem
+        dx = self._fundamental_matrix(nominal)
+        if dx is None:
+            return
+        n = problem.n
+        error = problem.xf - nominal[-1]
+        try:
+            q = np.linalg.solve(dx, np.broadcast_to(self._b, dx.shape[:1] + self._b.shape))
+            cond_dx = np.linalg.cond(dx[-1])
+        except np.linalg.LinAlgError as exc:
+            self._finish(IlcStatus.NUMERICAL_FAILURE, f'Dx(t): {exc}')
+            return
+        # u is constant on each interval: integrate with Q at the interval midpoints.
+        q_mid = 0.5 * (q[1:] + q[:-1])
+        sqrt_dt = np.sqrt(self._dt)[:, None, None]
+        # Rows of the least-squares problem min int |u - Q^T alpha|^2 dt, stacked over time.
+        a = (sqrt_dt * np.transpose(q_mid, (0, 2, 1))).reshape(-1, 3 * n)
+        u = np.diff(self._z, axis=0) / self._dt[:, None]
+        rhs = (sqrt_dt[:, :, 0] * u).reshape(-1)
+        if not (np.all(np.isfinite(a)) and np.isfinite(cond_dx)) or cond_dx * _RCOND_MIN > 1:
+            self._finish(IlcStatus.NUMERICAL_FAILURE, f'cond(Dx(t_f)) = {cond_dx:.3g}')
+            return
+        qf, r = np.linalg.qr(a)
+        diag = np.abs(np.diag(r))
+        if diag.min() <= _RCOND_MIN * diag.max():
+            self._finish(IlcStatus.NUMERICAL_FAILURE, 'Gramian of Dx is singular')
+            return
+        alpha_ls = solve_triangular(r, qf.T @ rhs)
+        # W^-1 c with W = R^T R, c = Dx(t_f)^-1 E.
+        c = np.linalg.solve(dx[-1], error)
+        correction = solve_triangular(r, solve_triangular(r, c, trans='T'))
+        alpha = alpha_ls + self.gamma * correction
+        u_new = q_mid.transpose(0, 2, 1) @ alpha
+        z_new = np.empty_like(self._z)
+        z_new[0] = problem.x0[2 * n:]
+        z_new[1:] = z_new[0] + np.cumsum(u_new * self._dt[:, None], axis=0)
+        if not np.all(np.isfinite(z_new)):
+            self._finish(IlcStatus.NUMERICAL_FAILURE, 'new command is not finite')
+            return
+        self._alpha = alpha
+        self._z = z_new
+
+
+def learn(plant: Plant, problem: IlcProblem, **options) -> IlcResult:
+    """Learn the minimum torque-change command of ``problem`` on ``plant``.
+
+    Parameters
+    ----------
+    plant : Plant
+        The system to move.
+    problem : IlcProblem
+        Movement and initial command.
+    **options
+        Keyword options of :class:`IlcLearner` (gamma, eps, difference, max_iter,
+        tol_position, tol_state, tol_step, max_wall_time); unknown names raise TypeError.
+
+    Returns
+    -------
+    IlcResult
+        Warns (RuntimeWarning) when the run did not converge.
+    """
+    learner = IlcLearner(plant, problem, **options)
+    for _ in learner:
+        pass
+    result = learner.result()
+    if not result.success:
+        warnings.warn(f'learning did not converge: {result.message}', RuntimeWarning,
+                      stacklevel=2)
+    return result
