@@ -28,6 +28,8 @@ setup: $(VENV)/.stamp-pkg
 $(VENV)/.stamp-deps: requirements.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.txt
+	# colcon must not crawl the ROS packages the wheels put under .venv/share
+	touch $(VENV)/COLCON_IGNORE
 	touch $@
 
 $(VENV)/.stamp-msgs: $(VENV)/.stamp-deps $(MSG_SRCS) tools/build_msgs.sh
