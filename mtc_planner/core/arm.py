@@ -1,6 +1,7 @@
 # Copyright 2026 mtc_planner developers
 # SPDX-License-Identifier: Apache-2.0
-"""Planar n-link arm: parameters, kinematics, dynamics and analytic partial derivatives.
+"""
+Planar n-link arm: parameters, kinematics, dynamics and analytic partial derivatives.
 
 Conventions (Uno, Kawato & Suzuki 1989, Fig. 2): the shoulder is at the origin, theta_1 is
 measured from +X towards +Y and theta_i (i > 1) relative to link i-1. In the horizontal plane
@@ -51,7 +52,8 @@ _IK_COS_TOL = 1e-12
 
 @dataclass(frozen=True, eq=False)
 class ArmParams:
-    """Physical parameters of a planar n-link arm, one entry per link (shoulder first).
+    """
+    Physical parameters of a planar n-link arm, one entry per link (shoulder first).
 
     Parameters
     ----------
@@ -66,6 +68,7 @@ class ArmParams:
         parallel-axis bound I_i >= M_i S_i^2.
     viscosity : array_like, shape (n,)
         Joint viscosity b_i, N m s/rad (= kg m^2/s).
+
     """
 
     mass: np.ndarray
@@ -101,7 +104,8 @@ class ArmParams:
 
     @classmethod
     def uno1989(cls) -> 'ArmParams':
-        """Return the two-link arm of Uno, Kawato & Suzuki (1989), Table 1.
+        """
+        Return the two-link arm of Uno, Kawato & Suzuki (1989), Table 1.
 
         Link 1 is the upper arm (shoulder joint), link 2 the forearm (elbow joint).
         """
@@ -114,11 +118,12 @@ class ArmParams:
 
     @property
     def n(self) -> int:
-        """Number of links (and joints)."""
+        """Return the number of links (and joints)."""
         return int(self.mass.size)
 
     def with_payload(self, mass) -> 'ArmParams':
-        """Return the parameters with a point mass at the hand folded into the last link.
+        """
+        Return the parameters with a point mass at the hand folded into the last link.
 
         Parameters
         ----------
@@ -130,6 +135,7 @@ class ArmParams:
         ArmParams
             Last link with mass M + m, centre of mass (M S + m L) / (M + m) and inertia
             I + m L^2 about its proximal joint.
+
         """
         m = float(mass)
         if not np.isfinite(m) or m < 0:
@@ -180,7 +186,8 @@ class ArmParams:
 
 
 def _tt_a_t(a: np.ndarray) -> np.ndarray:
-    """Return ``T^T A T`` for ``A`` of shape (..., n, n), T lower-triangular ones.
+    """
+    Return ``T^T A T`` for ``A`` of shape (..., n, n), T lower-triangular ones.
 
     ``(T^T A T)_ik = sum_{a>=i, b>=k} A_ab``: reversed cumulative sums over both axes.
     """
@@ -211,7 +218,8 @@ def _solve(m: np.ndarray, r: np.ndarray) -> np.ndarray:
 
 
 class Arm:
-    """Immutable planar-arm model: parameters plus environment.
+    """
+    Immutable planar-arm model: parameters plus environment.
 
     Parameters
     ----------
@@ -229,6 +237,7 @@ class Arm:
     All methods taking joint arrays accept shape (n,) or (N, n) (N samples in time, axis 0)
     and return arrays with the same leading axis. Joint angles in rad, velocities in rad/s,
     accelerations in rad/s^2, torques in N m.
+
     """
 
     __slots__ = ('_params', '_env', '_eff', '_n', '_c', '_beta', '_length', '_visc')
@@ -266,7 +275,7 @@ class Arm:
     # ----------------------------------------------------------------- properties
     @property
     def n(self) -> int:
-        """Number of joints."""
+        """Return the number of joints."""
         return self._n
 
     @property
@@ -403,7 +412,8 @@ class Arm:
                 + np.einsum('...ij,...j->...i', jdot, qd))
 
     def inverse_kinematics(self, p, elbow: str = 'positive') -> np.ndarray:
-        """Return joint angles (rad) placing the hand at ``p`` (two-link arms only).
+        """
+        Return joint angles (rad) placing the hand at ``p`` (two-link arms only).
 
         Parameters
         ----------
@@ -423,6 +433,7 @@ class Arm:
         ValueError
             If the arm is not two-link, ``p`` has the wrong shape or is not finite,
             ``elbow`` is unknown, or ``p`` is outside the annulus |L1 - L2| <= |p| <= L1 + L2.
+
         """
         if self._n != 2:
             raise ValueError(f'inverse_kinematics supports n == 2 only, this arm has n={self._n}')
@@ -485,7 +496,8 @@ class Arm:
         return _tt_w(np.einsum('...jk,...k->...j', s, phid * phid))
 
     def gravity_torque(self, q) -> np.ndarray:
-        """Return the gravity torque g(q) = dV/dq, N m, shape (n,) or (N, n).
+        """
+        Return the gravity torque g(q) = dV/dq, N m, shape (n,) or (N, n).
 
         This is the torque the actuators must supply to hold the arm against gravity.
         """
@@ -515,7 +527,8 @@ class Arm:
         return _tt_a_t(d), bias
 
     def inverse_dynamics(self, q, qd, qdd, t=0.0) -> np.ndarray:
-        """Return the actuator torque z = M qdd + h + B qd + g - J^T F, N m.
+        """
+        Return the actuator torque z = M qdd + h + B qd + g - J^T F, N m.
 
         Parameters
         ----------
@@ -527,13 +540,15 @@ class Arm:
         Returns
         -------
         ndarray, shape (n,) or (N, n)
+
         """
         q, qd, qdd = self._joints(q=q, qd=qd, qdd=qdd)
         m, bias = self._bias(q, qd, t)
         return np.einsum('...ij,...j->...i', m, qdd) + bias
 
     def forward_dynamics(self, q, qd, z, t=0.0) -> np.ndarray:
-        """Return the joint acceleration qdd = M^-1 (z - h - B qd - g + J^T F), rad/s^2.
+        """
+        Return the joint acceleration qdd = M^-1 (z - h - B qd - g + J^T F), rad/s^2.
 
         Parameters
         ----------
@@ -545,6 +560,7 @@ class Arm:
         Returns
         -------
         ndarray, shape (n,) or (N, n)
+
         """
         q, qd, z = self._joints(q=q, qd=qd, z=z)
         m, bias = self._bias(q, qd, t)
@@ -556,7 +572,8 @@ class Arm:
         return self.inverse_dynamics(q, np.zeros_like(q), np.zeros_like(q), t)
 
     def energy(self, q, qd) -> np.ndarray:
-        """Return the kinetic plus potential energy, J, shape () or (N,).
+        """
+        Return the kinetic plus potential energy, J, shape () or (N,).
 
         The potential energy is that of gravity plus the hand force's ``potential(p)``; a
         non-conservative hand force makes the result NaN.
@@ -576,7 +593,8 @@ class Arm:
 
     # ----------------------------------------------------------------- state equation
     def state_derivative(self, t, X, u) -> np.ndarray:
-        """Return f(X, u) of Uno et al. eq. 5.3: d(q, qd, z)/dt = (qd, qdd, u).
+        """
+        Return f(X, u) of Uno et al. eq. 5.3: d(q, qd, z)/dt = (qd, qdd, u).
 
         Parameters
         ----------
@@ -590,6 +608,7 @@ class Arm:
         Returns
         -------
         ndarray, shape (3n,) or (N, 3n)
+
         """
         q, qd, z = self._state(X)
         u = self._joint('u', u)
@@ -606,7 +625,8 @@ class Arm:
         return out
 
     def state_jacobian(self, t, X, u=None) -> np.ndarray:
-        """Return the analytic df/dX of eq. 5.3, shape (3n, 3n) or (N, 3n, 3n).
+        """
+        Return the analytic df/dX of eq. 5.3, shape (3n, 3n) or (N, 3n, 3n).
 
         ``f`` is linear in u, so df/dX does not depend on it; ``u`` is accepted for the
         ``fun(t, X, u)`` calling convention. With r = z - h - B qd - g + J^T F and

@@ -1,6 +1,7 @@
 # Copyright 2026 mtc_planner developers
 # SPDX-License-Identifier: Apache-2.0
-"""External hand forces and the arm's environment (gravity, payload, hand force).
+"""
+External hand forces and the arm's environment (gravity, payload, hand force).
 
 A hand force is any object with the :class:`HandForce` interface: the force on the hand
 ``force(p, v, t)`` in N, its Jacobians with respect to hand position and velocity, and a
@@ -54,7 +55,8 @@ class HandForce(Protocol):
     """Interface of an external force acting on the hand (end point) of the arm."""
 
     def force(self, p: np.ndarray, v: np.ndarray, t) -> np.ndarray:
-        """Return the force on the hand in N, shape (..., 2).
+        """
+        Return the force on the hand in N, shape (..., 2).
 
         Parameters
         ----------
@@ -64,6 +66,7 @@ class HandForce(Protocol):
             Hand velocity, m/s.
         t : float or ndarray, shape (...)
             Time, s.
+
         """
 
     def jacobians(self, p: np.ndarray, v: np.ndarray, t) -> tuple[np.ndarray, np.ndarray]:
@@ -75,7 +78,8 @@ class HandForce(Protocol):
 
 @dataclass(frozen=True)
 class Spring:
-    """Linear spring between the hand and a fixed anchor: ``F = -k (p - anchor)``.
+    """
+    Linear spring between the hand and a fixed anchor: ``F = -k (p - anchor)``.
 
     Parameters
     ----------
@@ -83,6 +87,7 @@ class Spring:
         Spring constant k, N/m (Uno et al. 1989 use 70 N/m). Must be >= 0.
     anchor : array_like, shape (2,)
         Fixed end of the spring in plane coordinates, m.
+
     """
 
     stiffness: float
@@ -121,7 +126,8 @@ class Spring:
 
 @dataclass(frozen=True, eq=False)
 class CallableForce:
-    """Hand force given by an arbitrary function ``fun(p, v, t) -> (2,)`` in N.
+    """
+    Hand force given by an arbitrary function ``fun(p, v, t) -> (2,)`` in N.
 
     Parameters
     ----------
@@ -140,6 +146,7 @@ class CallableForce:
         shape (...); otherwise batches are evaluated one sample at a time.
     probe : array_like, shape (2,)
         Hand position used for the construction-time shape check, m.
+
     """
 
     fun: Callable
@@ -223,7 +230,8 @@ class CallableForce:
 
 @dataclass(frozen=True)
 class Environment:
-    """What acts on the arm besides its own dynamics.
+    """
+    What acts on the arm besides its own dynamics.
 
     Parameters
     ----------
@@ -234,6 +242,7 @@ class Environment:
         Point mass held in the hand, kg (>= 0).
     hand_force : HandForce or None
         External force on the hand, e.g. :class:`Spring`.
+
     """
 
     gravity: np.ndarray = field(default_factory=lambda: np.zeros(2))
