@@ -134,12 +134,19 @@ class SimulationResult(OptimizeResult):
 
 
 def _rk4(arm, t: float, x: np.ndarray, u: np.ndarray, h: float) -> np.ndarray:
-    """Take one RK4 step of eq. 5.3 with u constant over the step; x (m, 3n), u (m, n)."""
+    """Take one RK4 step of eq. 5.3 with u constant over the step; x (m, 3n), u (m, n).
+
+    A non-finite stage (a force or model blowing up inside the step) makes the whole step
+    NaN, which the divergence guard then reports, instead of feeding NaN to the model.
+    """
     f = arm.state_derivative
-    k1 = f(t, x, u)
-    k2 = f(t + 0.5 * h, x + 0.5 * h * k1, u)
-    k3 = f(t + 0.5 * h, x + 0.5 * h * k2, u)
-    k4 = f(t + h, x + h * k3, u)
+    stages = []
+    for c, base in ((0.0, None), (0.5, 0), (0.5, 1), (1.0, 2)):
+        arg = x if base is None else x + (c * h) * stages[base]
+        if not np.all(np.isfinite(arg)):
+            return np.full_like(x, np.nan)
+        stages.append(f(t + c * h, arg, u))
+    k1, k2, k3, k4 = stages
     return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
@@ -224,7 +231,8 @@ def _integrate(arm, x0: np.ndarray, t: np.ndarray, z: np.ndarray, dt: float,
         for j in range(pieces):
             x = _rk4(arm, t[k] + j * h, x, u, h)
             # Pin z to the profile so that round-off in z never accumulates.
-            x[:, 2 * n:] = z[:, k] + ((j + 1) / pieces) * (z[:, k + 1] - z[:, k])
+            x[:, 2 * n:] = z[:, k + 1] if j + 1 == pieces else \
+                z[:, k] + ((j + 1) / pieces) * (z[:, k + 1] - z[:, k])
             steps += 1
             status, row, message = _violation(x, n, limits)
             if status != SimulationStatus.OK:
