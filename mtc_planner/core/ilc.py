@@ -1,6 +1,7 @@
 # Copyright 2026 mtc_planner developers
 # SPDX-License-Identifier: Apache-2.0
-"""Iterative learning of the minimum torque-change command on a plant (Uno et al. 1989).
+"""
+Iterative learning of the minimum torque-change command on a plant (Uno et al. 1989).
 
 The scheme of Uno, Kawato & Suzuki (1989), section 5 and Appendix (eqs. A.1 to A.10),
 in a form that converges (derivation and measurements: ``docs/ilc.md``). It never
@@ -30,6 +31,7 @@ whose last n columns are the torque actually applied (the ``effort`` of ROS
 reset the simulator to ``x0``, send ``z`` as a feed-forward torque profile, collect the
 ``joint_states`` samples at ``t`` (1 kHz); it must raise (for example ``TimeoutError``)
 rather than block forever when the simulator stops answering.
+
 """
 
 from __future__ import annotations
@@ -63,7 +65,8 @@ class Plant(Protocol):
     """Something that moves: initial state and torque profile in, measured states out."""
 
     def rollout(self, x0: np.ndarray, t: np.ndarray, z: np.ndarray) -> np.ndarray:
-        """Move from ``x0`` under the torque profile ``z`` and return the measured states.
+        """
+        Move from ``x0`` under the torque profile ``z`` and return the measured states.
 
         Parameters
         ----------
@@ -78,6 +81,7 @@ class Plant(Protocol):
         -------
         ndarray, shape (N, 3n)
             Measured state at ``t``. Raises any exception on failure.
+
         """
 
 
@@ -111,7 +115,8 @@ _MESSAGES = {
 
 
 def torque_change_cost(t: np.ndarray, z: np.ndarray) -> float:
-    """Return C_T (eq. 2.3) of a torque profile played piecewise linearly, N^2 m^2 s^-1.
+    """
+    Return C_T (eq. 2.3) of a torque profile played piecewise linearly, N^2 m^2 s^-1.
 
     Parameters
     ----------
@@ -124,6 +129,7 @@ def torque_change_cost(t: np.ndarray, z: np.ndarray) -> float:
     -------
     float
         ``0.5 * sum_k |z[k+1] - z[k]|^2 / (t[k+1] - t[k])``, exact for the linear pieces.
+
     """
     dt = np.diff(t)
     return float(0.5 * np.sum(np.diff(z, axis=0) ** 2 / dt[:, None]))
@@ -142,7 +148,8 @@ def _as_array(name: str, value, shape: tuple) -> np.ndarray:
 
 @dataclass(frozen=True)
 class IlcProblem:
-    """A movement to learn: from ``x0`` to ``xf`` over the sample times ``t``.
+    """
+    A movement to learn: from ``x0`` to ``xf`` over the sample times ``t``.
 
     Parameters
     ----------
@@ -161,6 +168,7 @@ class IlcProblem:
         First command (for example minimum-jerk inverse dynamics, or a planner's plan);
         ``initial_torque[0]`` must equal ``x0[2n:]``. Default: ``alpha = 0``, i.e. the
         torque held constant at ``x0[2n:]``.
+
     """
 
     t: np.ndarray
@@ -211,7 +219,8 @@ class IlcProblem:
 
 @dataclass(frozen=True)
 class IlcIteration:
-    """What one iteration measured on the nominal rollout of its command.
+    """
+    What one iteration measured on the nominal rollout of its command.
 
     Attributes
     ----------
@@ -235,6 +244,7 @@ class IlcIteration:
         Measured states.
     hand : ndarray, shape (N, d)
         Measured hand path, m.
+
     """
 
     iteration: int
@@ -250,7 +260,8 @@ class IlcIteration:
 
 
 class IlcResult(OptimizeResult):
-    """Result of a learning run (a :class:`scipy.optimize.OptimizeResult`).
+    """
+    Result of a learning run (a :class:`scipy.optimize.OptimizeResult`).
 
     Attributes
     ----------
@@ -271,11 +282,13 @@ class IlcResult(OptimizeResult):
         Command updates made; ``nrollouts`` rollouts run; ``wall_time`` s.
     history : list of IlcIteration
         One entry per measured command (Fig. 9).
+
     """
 
 
 class IlcLearner:
-    """Step-by-step learning controller; iterate over it to get one record per iteration.
+    """
+    Step-by-step learning controller; iterate over it to get one record per iteration.
 
     Parameters
     ----------
@@ -309,6 +322,7 @@ class IlcLearner:
     command always gets at least one update, since hitting the goal says nothing about
     optimality. Any exception raised by the plant, or a returned array of the wrong
     shape or not finite, ends the run with ``IlcStatus.ROLLOUT_FAILED``.
+
     """
 
     def __init__(self, plant: Plant, problem: IlcProblem, *, gamma: float = 1.0,
@@ -381,13 +395,15 @@ class IlcLearner:
                 yield record
 
     def step(self) -> Optional[IlcIteration]:
-        """Measure the current command and, unless the run ends, compute the next one.
+        """
+        Measure the current command and, unless the run ends, compute the next one.
 
         Returns
         -------
         IlcIteration or None
             The record of the command just measured, or None if the run ended before
             the nominal rollout (failure, timeout, or already done).
+
         """
         if self.done:
             return None
@@ -570,7 +586,8 @@ class IlcLearner:
 
 
 def learn(plant: Plant, problem: IlcProblem, **options) -> IlcResult:
-    """Learn the minimum torque-change command of ``problem`` on ``plant``.
+    """
+    Learn the minimum torque-change command of ``problem`` on ``plant``.
 
     Parameters
     ----------
@@ -586,6 +603,7 @@ def learn(plant: Plant, problem: IlcProblem, **options) -> IlcResult:
     -------
     IlcResult
         Warns (RuntimeWarning) when the run did not converge.
+
     """
     learner = IlcLearner(plant, problem, **options)
     for _ in learner:

@@ -1,6 +1,7 @@
 # Copyright 2026 mtc_planner developers
 # SPDX-License-Identifier: Apache-2.0
-"""Fixed-step RK4 simulation of an arm driven by a torque profile.
+"""
+Fixed-step RK4 simulation of an arm driven by a torque profile.
 
 This is the integrator of the arm simulator and the in-process plant of the learning
 controller (:mod:`mtc_planner.core.ilc`). The actuator torque z is part of the state
@@ -80,7 +81,8 @@ def _limit(name: str, value, n: int, lower_ok: bool = False) -> np.ndarray:
 
 @dataclass(frozen=True)
 class PlantLimits:
-    """Guards of a rollout; ``inf`` (the default) disables a limit.
+    """
+    Guards of a rollout; ``inf`` (the default) disables a limit.
 
     Parameters
     ----------
@@ -92,6 +94,7 @@ class PlantLimits:
         Joint angle range, rad.
     divergence : float
         Bound on every |state component| beyond which the rollout has diverged.
+
     """
 
     torque: object = math.inf
@@ -115,7 +118,8 @@ class PlantLimits:
 
 
 class SimulationResult(OptimizeResult):
-    """Outcome of :func:`simulate` (a :class:`scipy.optimize.OptimizeResult`).
+    """
+    Outcome of :func:`simulate` (a :class:`scipy.optimize.OptimizeResult`).
 
     Attributes
     ----------
@@ -130,11 +134,13 @@ class SimulationResult(OptimizeResult):
         RK4 steps taken.
     t_fail : float
         Time of the first guard violation, s (NaN on success).
+
     """
 
 
 def _rk4(arm, t: float, x: np.ndarray, u: np.ndarray, h: float) -> np.ndarray:
-    """Take one RK4 step of eq. 5.3 with u constant over the step; x (m, 3n), u (m, n).
+    """
+    Take one RK4 step of eq. 5.3 with u constant over the step; x (m, 3n), u (m, n).
 
     A non-finite stage (a force or model blowing up inside the step) makes the whole step
     NaN, which the divergence guard then reports, instead of feeding NaN to the model.
@@ -205,7 +211,8 @@ def _check_profile(n: int, x0, t, z) -> tuple:
 
 def _integrate(arm, x0: np.ndarray, t: np.ndarray, z: np.ndarray, dt: float,
                limits: tuple) -> tuple:
-    """Integrate m rollouts.
+    """
+    Integrate m rollouts.
 
     Returns
     -------
@@ -213,6 +220,7 @@ def _integrate(arm, x0: np.ndarray, t: np.ndarray, z: np.ndarray, dt: float,
         ``(states (m, N, 3n), status, t_fail, rollout, message, steps)``: on a guard
         violation, the time of the failing state (s) and the index of the failing rollout;
         the rows from the first sample not reached on stay NaN.
+
     """
     n = arm.n
     m = x0.shape[0]
@@ -243,7 +251,8 @@ def _integrate(arm, x0: np.ndarray, t: np.ndarray, z: np.ndarray, dt: float,
 
 def simulate(arm, x0, t, z, dt: float = 1e-3,
              limits: Optional[PlantLimits] = None) -> SimulationResult:
-    """Play the torque profile ``z`` on ``arm`` from ``x0`` with fixed-step RK4.
+    """
+    Play the torque profile ``z`` on ``arm`` from ``x0`` with fixed-step RK4.
 
     Parameters
     ----------
@@ -266,6 +275,7 @@ def simulate(arm, x0, t, z, dt: float = 1e-3,
     SimulationResult
         States at ``t``; on a guard violation ``success`` is False, ``status`` says which
         guard, and the states from the failing sample on are NaN.
+
     """
     dt = _check_dt(dt)
     limits = (limits or PlantLimits()).resolved(arm.n)
@@ -282,7 +292,8 @@ def simulate(arm, x0, t, z, dt: float = 1e-3,
 
 
 class ArmStepper:
-    """Real-time stepping: advance the arm towards torque setpoints one step at a time.
+    """
+    Real-time stepping: advance the arm towards torque setpoints one step at a time.
 
     Parameters
     ----------
@@ -294,6 +305,7 @@ class ArmStepper:
         Initial time, s.
     limits : PlantLimits, optional
         Guards; a violation raises :class:`SimulationError` and leaves the state unchanged.
+
     """
 
     def __init__(self, arm, x0, t0: float = 0.0, limits: Optional[PlantLimits] = None):
@@ -326,7 +338,8 @@ class ArmStepper:
         self._t = float(t0)
 
     def step(self, z_next, h: float = 1e-3) -> np.ndarray:
-        """Advance by ``h`` s with the torque ramping linearly to the setpoint ``z_next``.
+        """
+        Advance by ``h`` s with the torque ramping linearly to the setpoint ``z_next``.
 
         Parameters
         ----------
@@ -339,6 +352,7 @@ class ArmStepper:
         -------
         ndarray, shape (3n,)
             The new state.
+
         """
         n = self.arm.n
         h = _check_dt(h)
@@ -357,7 +371,8 @@ class ArmStepper:
 
 
 class ModelPlant:
-    """The learning controller's plant over an in-process arm model (fixed-step RK4).
+    """
+    The learning controller's plant over an in-process arm model (fixed-step RK4).
 
     Parameters
     ----------
@@ -372,6 +387,7 @@ class ModelPlant:
     ----------
     rollouts : int
         Rollouts run so far (a batch of m counts m).
+
     """
 
     def __init__(self, arm, dt: float = 1e-3, limits: Optional[PlantLimits] = None):
