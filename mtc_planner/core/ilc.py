@@ -467,31 +467,34 @@ class IlcLearner:
 
     def _run(self, x0s, zs) -> Optional[np.ndarray]:
         """Run rollouts; return states (m, N, 3n), or None after ending the run on failure."""
-        if self.max_wall_time is not None and self._elapsed() > self.max_wall_time:
-            self._finish(IlcStatus.TIMEOUT, f'{self._elapsed():.3f} s > {self.max_wall_time} s')
-            return None
         t = self.problem.t
-        expected = (len(x0s), t.size, 3 * self.problem.n)
-        try:
-            if len(x0s) > 1 and callable(getattr(self.plant, 'rollout_batch', None)):
-                out = np.asarray(self.plant.rollout_batch(np.array(x0s), t, np.array(zs)),
-                                 dtype=float)
-            else:
-                out = np.array([np.asarray(self.plant.rollout(x0, t, z), dtype=float)
-                                for x0, z in zip(x0s, zs)])
-        except Exception as exc:  # noqa: BLE001 -- any plant failure ends the run, reported
-            self._rollouts += len(x0s)
-            self._finish(IlcStatus.ROLLOUT_FAILED, f'{type(exc).__name__}: {exc}')
-            return None
-        self._rollouts += len(x0s)
-        if out.shape != expected:
-            self._finish(IlcStatus.ROLLOUT_FAILED,
-                         f'plant returned shape {out.shape}, expected {expected}')
-            return None
-        if not np.all(np.isfinite(out)):
-            self._finish(IlcStatus.ROLLOUT_FAILED, 'plant returned non-finite states')
-            return None
-        return out
+        shape = (t.size, 3 * self.problem.n)
+        batch = len(x0s) > 1 and callable(getattr(self.plant, 'rollout_batch', None))
+        calls = [(np.array(x0s), np.array(zs))] if batch else list(zip(x0s, zs))
+        out = []
+        for x0, z in calls:
+            if self.max_wall_time is not None and self._elapsed() > self.max_wall_time:
+                self._finish(IlcStatus.TIMEOUT,
+                             f'{self._elapsed():.3f} s > {self.max_wall_time} s')
+                return None
+            count = len(x0) if batch else 1
+            self._rollouts += count
+            try:
+                states = np.asarray(self.plant.rollout_batch(x0, t, z) if batch
+                                    else self.plant.rollout(x0, t, z), dtype=float)
+            except Exception as exc:  # noqa: BLE001 -- any plant failure ends the run
+                self._finish(IlcStatus.ROLLOUT_FAILED, f'{type(exc).__name__}: {exc}')
+                return None
+            expected = (count,) + shape if batch else shape
+            if states.shape != expected:
+                self._finish(IlcStatus.ROLLOUT_FAILED,
+                             f'plant returned shape {states.shape}, expected {expected}')
+                return None
+            if not np.all(np.isfinite(states)):
+                self._finish(IlcStatus.ROLLOUT_FAILED, 'plant returned non-finite states')
+                return None
+            out.append(states)
+        return np.concatenate(out) if batch else np.array(out)
 
     def _record(self, states: np.ndarray) -> IlcIteration:
         problem = self.problem
