@@ -54,3 +54,43 @@ def rclpy_context():
 def pytest_sessionfinish(session, exitstatus):
     """Remove Fast DDS shm files left by processes the tests killed on purpose."""
     clean_stale_shm()
+
+
+@pytest.fixture
+def ros_processes(tmp_path, ros_env):
+    """
+    Start ROS processes for one test (:class:`rosutil.ProcessGroup`); stop them afterwards.
+
+    Logs go to ``tmp_path/logs``; processes still running at teardown get SIGINT, then
+    SIGKILL.
+    """
+    from rosutil import ProcessGroup
+
+    log_dir = tmp_path / 'logs'
+    log_dir.mkdir(exist_ok=True)
+    group = ProcessGroup(log_dir, ros_env)
+    try:
+        yield group
+    finally:
+        group.stop_all()
+
+
+@pytest.fixture
+def ros_graph(rclpy_context, ros_processes):
+    """
+    Yield a :class:`rosutil.Graph`: a node of the test process to wait on the ROS graph.
+
+    Waits end early, with the output, when a process of ``ros_processes`` fails.
+    """
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rosutil import Graph
+
+    node = rclpy.create_node('test_graph', context=rclpy_context)
+    executor = SingleThreadedExecutor(context=rclpy_context)
+    executor.add_node(node)
+    try:
+        yield Graph(node, executor, ros_processes.processes)
+    finally:
+        executor.shutdown()
+        node.destroy_node()

@@ -50,6 +50,8 @@ _COMPRESSION = {
     'zstd': CompressionType.ZSTD,
     'lz4': CompressionType.LZ4,
 }
+# Attachments are never written, so no attachment index group (see _McapWriter).
+_INDEX_TYPES = IndexType.CHUNK | IndexType.MESSAGE | IndexType.METADATA
 _QOS_KEYS = (
     'history', 'depth', 'reliability', 'durability', 'deadline', 'lifespan', 'liveliness',
     'liveliness_lease_duration', 'avoid_ros_namespace_conventions',
@@ -128,6 +130,34 @@ class _DirectFile:
             self._fd = -1
 
 
+class _McapWriter(Writer):
+    """
+    mcap.Writer that finishes files as the reference (C++) MCAP writer used by rosbag2 does.
+
+    Two differences matter for a recorder. Schema and channel records are buffered in the
+    open chunk, and mcap-python drops a chunk without messages when finishing, so a topic that
+    got no message after the last chunk would be missing from the data section; here such a
+    chunk is written. And mcap-python writes a summary offset for every summary group even when
+    it is empty, which validators reject (pymcap-cli doctor: SUMMARY_OFFSET_WITHOUT_GROUP);
+    here empty groups are left out. mcap-python has no public switch for either, hence its
+    private attributes; test_bag_writer checks both behaviours.
+    """
+
+    def finish(self):
+        builder = self._Writer__chunk_builder
+        if builder.num_messages == 0 and builder.count > 0:
+            # __finalize_chunk skips chunks without messages; reset() clears the count again.
+            builder.num_messages = 1
+            self._Writer__finalize_chunk()
+        if self._Writer__statistics.chunk_count == 0:
+            self._Writer__index_types &= ~IndexType.CHUNK
+        if not self._Writer__schemas:
+            self._Writer__repeat_schemas = False
+        if not self._Writer__channels:
+            self._Writer__repeat_channels = False
+        super().finish()
+
+
 def _default_bag_name(now):
     return now.strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
 
@@ -203,9 +233,9 @@ class BagWriter:
         self._end_time = None
         self._closed = False
         self._file = _DirectFile(os.path.join(self._path, self._file_name))
-        self._writer = Writer(
+        self._writer = _McapWriter(
             self._file, chunk_size=int(chunk_size), compression=_COMPRESSION[compression],
-            index_types=IndexType.ALL, use_chunking=True, use_statistics=True,
+            index_types=_INDEX_TYPES, use_chunking=True, use_statistics=True,
             use_summary_offsets=True, enable_crcs=True)
         self._writer.start(profile='ros2', library='mtc_planner BagWriter (mcap-python)')
         self._write_metadata_file()
