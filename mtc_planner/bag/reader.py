@@ -313,11 +313,15 @@ class _Decoders:
     def decode(self, schema, channel, message):
         key = None if schema is None else (schema.id, schema.name)
         if key not in self._decoders:
-            decoder = None
+            decoder, reason = None, None
             try:
                 decoder = self._factory.decoder_for(channel.message_encoding, schema)
             except Exception as error:  # noqa: B902 - any schema parser failure is reported
-                warnings.warn(f'cannot decode {channel.topic}: {error}', stacklevel=3)
+                reason = str(error)
+            if decoder is None:
+                reason = reason or (f'no ros2msg definition of '
+                                    f'{schema.name if schema else "its type"} in the file')
+                warnings.warn(f'cannot decode {channel.topic}: {reason}', stacklevel=3)
             self._decoders[key] = decoder
         decoder = self._decoders[key]
         return None if decoder is None else decoder(message.data)

@@ -59,6 +59,17 @@ _QOS_KEYS = (
 _NAME_PATTERN = re.compile(r'^[A-Za-z0-9_.\-]+$')
 
 
+class _Dumper(yaml.SafeDumper):
+    """YAML dumper that writes repeated values out (no ``&id`` anchors), as yaml-cpp does."""
+
+    def ignore_aliases(self, data):
+        return True
+
+
+def _dump_yaml(document):
+    return yaml.dump(document, Dumper=_Dumper, sort_keys=False, default_flow_style=False)
+
+
 def qos_profiles_yaml(profiles):
     """
     Serialize offered QoS profiles as rosbag2 stores them in MCAP channel metadata.
@@ -92,7 +103,7 @@ def qos_profiles_yaml(profiles):
         ordered.append({key: profile[key] for key in _QOS_KEYS})
     if not ordered:
         return ''
-    return yaml.safe_dump(ordered, sort_keys=False, default_flow_style=False).rstrip('\n')
+    return _dump_yaml(ordered).rstrip('\n')
 
 
 class _DirectFile:
@@ -149,7 +160,7 @@ class _McapWriter(Writer):
             # __finalize_chunk skips chunks without messages; reset() clears the count again.
             builder.num_messages = 1
             self._Writer__finalize_chunk()
-        if self._Writer__statistics.chunk_count == 0:
+        if self._Writer__statistics.chunk_count == 0 and builder.num_messages == 0:
             self._Writer__index_types &= ~IndexType.CHUNK
         if not self._Writer__schemas:
             self._Writer__repeat_schemas = False
@@ -415,8 +426,7 @@ class BagWriter:
         self._closed = True
         try:
             self._writer.add_metadata(
-                'rosbag2', {'serialized_metadata': yaml.safe_dump(
-                    self.metadata(), sort_keys=False, default_flow_style=False)})
+                'rosbag2', {'serialized_metadata': _dump_yaml(self.metadata())})
             self._writer.finish()
         finally:
             self._file.close()
@@ -473,8 +483,7 @@ class BagWriter:
         }
 
     def _write_metadata_file(self):
-        text = yaml.safe_dump({'rosbag2_bagfile_information': self.metadata()},
-                              sort_keys=False, default_flow_style=False)
+        text = _dump_yaml({'rosbag2_bagfile_information': self.metadata()})
         target = os.path.join(self._path, METADATA_FILE)
         temporary = target + '.tmp'
         with open(temporary, 'w', encoding='utf-8') as stream:
