@@ -182,8 +182,8 @@ def test_reader_gives_numpy_columns(sample_bag):
                                atol=1e-9)
     joints = arrays['/joint_states']
     assert joints['position'].shape == (40, 2)
-    np.testing.assert_array_equal(joints['position'][7], [m.position for t, _, m in published
-                                                         if t == '/joint_states'][7])
+    states = [m for t, _, m in published if t == '/joint_states']
+    np.testing.assert_array_equal(joints['position'][7], states[7].position)
     # A field inside an array of messages: one array per message, ragged here (0..3 points).
     trajectory = arrays['/planned_trajectory']
     assert trajectory['points.positions'].dtype == object
