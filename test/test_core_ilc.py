@@ -25,6 +25,7 @@ from scipy.linalg import expm
 from mtc_planner.core import ilc
 from mtc_planner.core.arm import Arm, ArmParams
 from mtc_planner.core.ilc import IlcLearner, IlcProblem, IlcStatus, learn, torque_change_cost
+from mtc_planner.core.minjerk import joint_trajectory, minimum_jerk, sample_times
 from mtc_planner.core.plant import ModelPlant, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -41,7 +42,7 @@ BVP_TOL = 1e-8
 
 
 def _grid(duration, dt=DT):
-    return np.linspace(0.0, duration, int(round(duration / dt)) + 1)
+    return sample_times(duration, dt)
 
 
 def _rest_state(arm, p):
@@ -55,21 +56,11 @@ def _problem(arm, movement, initial_torque=None, hand_arm=None):
                       (hand_arm or arm).forward_kinematics, initial_torque)
 
 
-def _min_jerk_states(arm, movement, t):
+def _min_jerk_states(arm, movement, dt=DT):
     """Return the minimum-jerk movement (Flash & Hogan) as states (N, 6) with its torques."""
-    p0, pf, duration = (np.asarray(movement[0]), np.asarray(movement[1]), movement[2])
-    s = t / duration
-    shape = np.stack([10 * s**3 - 15 * s**4 + 6 * s**5,
-                      (30 * s**2 - 60 * s**3 + 30 * s**4) / duration,
-                      (60 * s - 180 * s**2 + 120 * s**3) / duration**2])
-    p, v, a = (p0 + np.outer(shape[0], pf - p0), np.outer(shape[1], pf - p0),
-               np.outer(shape[2], pf - p0))
-    q = arm.inverse_kinematics(p)
-    jac = arm.jacobian(q)
-    qd = np.linalg.solve(jac, v[..., None])[..., 0]
-    jdot_qd = np.einsum('nij,nj->ni', arm.jacobian_dot(q, qd), qd)
-    qdd = np.linalg.solve(jac, (a - jdot_qd)[..., None])[..., 0]
-    return np.hstack([q, qd, arm.inverse_dynamics(q, qd, qdd)])
+    p0, pf, duration = movement
+    joints = joint_trajectory(minimum_jerk(p0, pf, duration, dt=dt), arm)
+    return np.hstack([joints.q, joints.qd, joints.torque])
 
 
 @functools.lru_cache(maxsize=None)
@@ -83,8 +74,8 @@ def _optimum(payload_mass, movement, params=None):
     arm = Arm(params, payload_mass=payload_mass)
     n3 = 3 * arm.n
     if params is None and payload_mass == 0.0:
-        t_guess = np.linspace(0.0, movement[2], 51)
-        guess = _min_jerk_states(arm, movement, t_guess)
+        t_guess = _grid(movement[2], movement[2] / 50)
+        guess = _min_jerk_states(arm, movement, movement[2] / 50)
         costate = np.zeros_like(guess)
         costate[:, 4:] = np.gradient(guess[:, 4:], t_guess, axis=0)
         y_guess = np.hstack([guess, costate]).T
@@ -276,15 +267,14 @@ def test_free_movement_converges_to_the_torque_change_optimum(free_from_zero):
     assert result.position_error < 1e-4
     # The learned command is the measured costate's z part (eq. A.3, u = psi_z) and beats
     # the minimum-jerk command on C_T.
-    jerk = _min_jerk_states(Arm(), FRONT, t)
+    jerk = _min_jerk_states(Arm(), FRONT)
     assert result.cost < torque_change_cost(t, jerk[:, 4:])
     assert np.all(np.isfinite(result.alpha))
 
 
 def test_free_movement_from_min_jerk_command():
     arm = Arm()
-    t = _grid(FRONT[2])
-    jerk = _min_jerk_states(arm, FRONT, t)
+    jerk = _min_jerk_states(arm, FRONT)
     result = learn(ModelPlant(arm), _problem(arm, FRONT, initial_torque=jerk[:, 4:]))
     assert result.success and result.nit <= 6 and result.nrollouts <= 43
     assert result.position_error < 1e-4
