@@ -483,8 +483,9 @@ def test_step_by_step_and_abort():
     first = learner.step()
     assert first.iteration == 0 and first.rollouts == 1 and not learner.done
     assert first.states.shape == (61, 6) and first.hand.shape == (61, 2)
+    assert learner.rollouts == 7
     second = next(iter(learner))
-    assert second.iteration == 1 and second.rollouts == 8
+    assert second.iteration == 1 and second.rollouts == 8 and learner.rollouts == 14
     learner.abort('goal cancelled')
     assert learner.done and learner.step() is None and list(learner) == []
     res = learner.result()
@@ -536,7 +537,8 @@ def test_bad_problem_names_the_field(change, name):
 
 @pytest.mark.parametrize('option, value', [
     ('gamma', 0.0), ('gamma', 1.5), ('eps', -1e-6), ('eps', np.ones(5)),
-    ('difference', 'backward'), ('max_iter', 0), ('tol_position', 0.0), ('tol_state', -1.0),
+    ('difference', 'backward'), ('max_iter', 0), ('max_iter', 2.5), ('tol_position', 0.0),
+    ('tol_state', -1.0),
     ('tol_step', np.nan), ('max_wall_time', 0.0),
 ])
 def test_bad_option_names_the_option(option, value):

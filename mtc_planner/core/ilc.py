@@ -342,8 +342,8 @@ class IlcLearner:
             raise ValueError(f'eps must be a positive scalar or shape ({n3},), got {eps!r}')
         if difference not in ('forward', 'central'):
             raise ValueError(f"difference must be 'forward' or 'central', got {difference!r}")
-        if int(max_iter) != max_iter or max_iter < 1:
-            raise ValueError(f'max_iter must be a positive integer, got {max_iter}')
+        if not (isinstance(max_iter, (int, np.integer)) and max_iter >= 1):
+            raise ValueError(f'max_iter must be a positive integer, got {max_iter!r}')
         for name, value in (('tol_position', tol_position), ('tol_state', tol_state),
                             ('tol_step', tol_step)):
             if not (np.isfinite(value) and value > 0):
@@ -381,6 +381,11 @@ class IlcLearner:
     def done(self) -> bool:
         """Return True once the run has ended (converged, failed or aborted)."""
         return self._status is not None
+
+    @property
+    def rollouts(self) -> int:
+        """Return the number of rollouts run so far (records count up to their nominal)."""
+        return self._rollouts
 
     @property
     def history(self) -> list:
