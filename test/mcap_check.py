@@ -10,6 +10,9 @@ indexes, statistics), and reports every disagreement between the two. It uses on
 
 :func:`pymcap_doctor` runs ``pymcap-cli doctor`` (pinned in requirements.txt), an MCAP
 validator written independently of the ``mcap`` library, when it is installed.
+
+:func:`assert_same_values` compares a message decoded by mcap-ros2-support with an rclpy
+message field by field (values, never serialized bytes).
 """
 
 import io
@@ -37,7 +40,7 @@ from mcap.records import (
 )
 from mcap.stream_reader import breakup_chunk, get_chunk_data_stream, StreamReader
 
-__all__ = ['check_indexes', 'pymcap_cli', 'pymcap_doctor']
+__all__ = ['assert_same_values', 'check_indexes', 'pymcap_cli', 'pymcap_doctor']
 
 _SUMMARY_GROUPS = {
     Opcode.SCHEMA: Schema, Opcode.CHANNEL: Channel, Opcode.STATISTICS: Statistics,
@@ -243,3 +246,25 @@ def pymcap_doctor(path):
             if record.get('type') == 'finding':
                 findings.append(record)
     return result.returncode, findings
+
+
+def assert_same_values(decoded, message):
+    """Assert that a message decoded by mcap-ros2-support has the field values of an rclpy one."""
+    for name in message.get_fields_and_field_types():
+        expected, actual = getattr(message, name), getattr(decoded, name)
+        if hasattr(expected, 'get_fields_and_field_types'):
+            assert_same_values(actual, expected)
+        elif isinstance(expected, (list, tuple)) and expected and \
+                hasattr(expected[0], 'get_fields_and_field_types'):
+            assert len(actual) == len(expected)
+            for a, e in zip(actual, expected):
+                assert_same_values(a, e)
+        else:
+            assert _values(actual) == _values(expected), name
+
+
+def _values(value):
+    """Return a field value as a list (bytes as their integers, scalars as one item)."""
+    if isinstance(value, (str, bool, int, float)):
+        return [value]
+    return list(value)

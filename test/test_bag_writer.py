@@ -20,7 +20,7 @@ from std_msgs.msg import String, UInt8MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 import yaml
 
-from mcap_check import check_indexes, pymcap_cli, pymcap_doctor
+from mcap_check import assert_same_values, check_indexes, pymcap_cli, pymcap_doctor
 from mtc_planner.bag import reader, schema, writer
 from mtc_planner.bag.writer import BagWriter, qos_profiles_yaml
 
@@ -78,28 +78,6 @@ def write_bag(directory, count=40, seed=1, **options):
             if i % 10 == 9:
                 bag.flush()
     return bag, published
-
-
-def _equal_decoded(decoded, message):
-    """Compare a message decoded by mcap-ros2-support field by field with an rclpy message."""
-    for name in message.get_fields_and_field_types():
-        expected, actual = getattr(message, name), getattr(decoded, name)
-        if hasattr(expected, 'get_fields_and_field_types'):
-            _equal_decoded(actual, expected)
-        elif isinstance(expected, (list, tuple)) and expected and \
-                hasattr(expected[0], 'get_fields_and_field_types'):
-            assert len(actual) == len(expected)
-            for a, e in zip(actual, expected):
-                _equal_decoded(a, e)
-        else:
-            assert _values(actual) == _values(expected), name
-
-
-def _values(value):
-    """Return a field value as a list (bytes as their integers, scalars as one item)."""
-    if isinstance(value, (str, bool, int, float)):
-        return [value]
-    return list(value)
 
 
 @pytest.fixture
@@ -163,7 +141,7 @@ def test_values_round_trip_through_two_independent_decoders(sample_bag):
     for (schema_, channel, message, value), (topic, stamp, original) in zip(decoded, published):
         assert (channel.topic, message.log_time, message.publish_time) == \
             (topic, stamp, stamp - 1000)
-        _equal_decoded(value, original)
+        assert_same_values(value, original)
         assert deserialize_message(message.data, TOPICS[topic]) == original
 
 

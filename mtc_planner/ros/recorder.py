@@ -240,9 +240,12 @@ class Recorder(Node):
             return False, self._message
         self._last_path = self._writer.path
         self._ignored.clear()
-        self._set_state(RecorderStatus.STATE_RECORDING, f'recording to {self._last_path}')
         self.get_logger().info(f'recording to {self._last_path}')
+        # Subscribe first, so that a RECORDING status means the known topics are recorded.
         self._discover()
+        if self._writer is None:
+            return False, self._message
+        self._set_state(RecorderStatus.STATE_RECORDING, f'recording to {self._last_path}')
         return True, self._message
 
     def pause(self, paused):
@@ -454,6 +457,10 @@ def main(argv=None):
     except ValueError as error:
         print(f'recorder_node: {error}')
         return 2
+    except Exception:  # noqa: B902 - only a shutdown during a ROS call is a clean stop
+        if rclpy.ok():
+            raise
+        # SIGINT/SIGTERM shut the context down while a ROS call ran (e.g. during start-up).
     finally:
         if node is not None:
             node.close()
