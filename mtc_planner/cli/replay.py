@@ -22,6 +22,7 @@ import sys
 import time
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
@@ -95,6 +96,9 @@ def _parse(argv):
                         help='start only once every replayed topic has a subscriber')
     parser.add_argument('--wait-timeout', type=float, default=30.0, metavar='SECONDS',
                         help='give up waiting for subscribers after this long')
+    parser.add_argument('--delay', type=float, default=0.0, metavar='SECONDS',
+                        help='wait this long before the first message (after the subscribers '
+                        'have been seen), so that their side of discovery completes too')
     args, ros_args = parser.parse_known_args(argv)
     if not args.rate > 0:
         parser.error(f'--rate must be positive, got {args.rate}')
@@ -102,6 +106,8 @@ def _parse(argv):
         parser.error(f'--start-offset must be >= 0, got {args.start_offset}')
     if args.clock < 0:
         parser.error(f'--clock must be >= 0, got {args.clock}')
+    if args.delay < 0:
+        parser.error(f'--delay must be >= 0, got {args.delay}')
     if args.qos_depth < 1:
         parser.error(f'--qos-depth must be positive, got {args.qos_depth}')
     return args, ros_args
@@ -168,6 +174,11 @@ class _Replayer:
             self._publishers[message.topic].publish(message.data)
         return len(schedule)
 
+    def wait_for_acknowledgements(self, timeout):
+        """Wait until reliable subscribers acknowledged everything, `timeout` s at most each."""
+        for publisher in self._publishers.values():
+            publisher.wait_for_all_acked(Duration(seconds=timeout))
+
 
 def main(argv=None):
     """
@@ -203,8 +214,10 @@ def main(argv=None):
         replayer = _Replayer(node, info, messages, args)
         if args.wait_for_subscribers:
             replayer.wait_for_subscribers(args.wait_timeout)
+        time.sleep(args.delay)
         while True:
             count = replayer.play_once()
+            replayer.wait_for_acknowledgements(args.wait_timeout)
             node.get_logger().info(f'replayed {count} messages')
             if not args.loop or count == 0:
                 break
