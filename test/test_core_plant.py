@@ -121,6 +121,19 @@ def test_batch_equals_single_rollouts_and_stepper():
     assert stepper.t == pytest.approx(t[-1])
 
 
+def test_large_batch_matches_single_rollouts():
+    # More rollouts than the row-by-row threshold: the model's batched path.
+    arm = Arm(gravity=(0.0, 9.81))
+    t = np.linspace(0.0, 0.05, 51)
+    rng = np.random.default_rng(7)
+    x0s = np.array([_x0(q=(0.3, 1.6) + rng.normal(0, 0.1, 2), z=rng.normal(0, 0.5, 2))
+                    for _ in range(20)])
+    zs = np.array([_profile(t, z0=x0[4:]) for x0 in x0s])
+    batch = ModelPlant(arm).rollout_batch(x0s, t, zs)
+    single = np.array([simulate(arm, x0, t, z).states for x0, z in zip(x0s, zs)])
+    assert np.allclose(batch, single, rtol=0, atol=1e-12)
+
+
 def _limit_case(limits, z_scale=1.0, arm=None):
     arm = arm or Arm()
     t = np.linspace(0.0, 0.5, 501)

@@ -44,6 +44,11 @@ _DIVERGENCE = 1e6
 # Relative tolerance for "profile's first torque equals the initial state's torque".
 _Z0_RTOL = 1e-9
 
+# Rows up to which the plant evaluates the model sample by sample: Arm evaluates a single
+# two-link sample on Python floats (measured 7.6 us) far faster than a batched call (about
+# 170 us for 1 to 7 rows), so small batches (the 3n perturbed rollouts) loop over rows.
+_ROW_LOOP_MAX = 16
+
 # Slack when counting RK4 steps in an interval, so that an interval of exactly k * dt
 # (up to round-off) takes k steps, not k + 1.
 _STEP_SLACK = 1e-9
@@ -138,6 +143,13 @@ class SimulationResult(OptimizeResult):
     """
 
 
+def _derivative(arm, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Return f(X, u) for the rows of x (m, 3n), u (m, n), row by row when that is faster."""
+    if x.shape[0] <= _ROW_LOOP_MAX:
+        return np.array([arm.state_derivative(t, xi, ui) for xi, ui in zip(x, u)])
+    return arm.state_derivative(t, x, u)
+
+
 def _rk4(arm, t: float, x: np.ndarray, u: np.ndarray, h: float) -> np.ndarray:
     """
     Take one RK4 step of eq. 5.3 with u constant over the step; x (m, 3n), u (m, n).
@@ -145,13 +157,12 @@ def _rk4(arm, t: float, x: np.ndarray, u: np.ndarray, h: float) -> np.ndarray:
     A non-finite stage (a force or model blowing up inside the step) makes the whole step
     NaN, which the divergence guard then reports, instead of feeding NaN to the model.
     """
-    f = arm.state_derivative
     stages = []
     for c, base in ((0.0, None), (0.5, 0), (0.5, 1), (1.0, 2)):
         arg = x if base is None else x + (c * h) * stages[base]
         if not np.all(np.isfinite(arg)):
             return np.full_like(x, np.nan)
-        stages.append(f(t + c * h, arg, u))
+        stages.append(_derivative(arm, t + c * h, arg, u))
     k1, k2, k3, k4 = stages
     return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
