@@ -1,0 +1,764 @@
+# Copyright 2026 mtc_planner developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The state-costate (Euler-Lagrange) system of the minimum torque-change model, integrated.
+
+Uno, Kawato & Suzuki (1989) eq. 5.6: with X = (theta, theta_dot, z) (rad, rad/s, N m),
+u = dz/dt (N m/s) and the costate psi (3n) in the paper's sign convention,
+
+    dX/dt   = f(X, u),
+    dpsi/dt = -(df/dX)^T psi,
+    u       = psi_z.
+
+This module evaluates that vector field and integrates it with fixed-step explicit Runge-Kutta
+schemes (:mod:`~mtc_planner.core.tableaus`) for many initial values at once (a *batch*),
+which is all that both torque-change solvers need. Two interchangeable backends compute the
+same numbers: numba-compiled loops (used when numba is importable and the hand force is
+linear, e.g. a :class:`~mtc_planner.core.forces.Spring`; compiled code is cached on disk) and
+vectorised numpy (any hand force, including time-dependent ones).
+
+Augmented state ``Y``, shape (6n + 1,) (named slices in :class:`idx`)::
+
+    Y = (theta, theta_dot, z, psi_theta, psi_thetadot, psi_z, c),   dc/dt = |psi_z|^2 / 2,
+
+so that the last component accumulates the criterion C_T of eq. 5.5 (N^2 m^2 / s).
+
+Derivation of the costate field. In absolute link angles phi = T theta (T lower-triangular
+ones, as in :mod:`~mtc_planner.core.arm`) the torque is z = T^T G + B theta_dot with
+``G(phi, phid, phidd) = D(phi) phidd + S(phi) phid^2 + dV/dphi - Q_F``, where
+``D_jk = c_jk cos(phi_j - phi_k)``, ``S_jk = c_jk sin(phi_j - phi_k)``, V the gravity
+potential, ``Q_F,j = L_j e'(phi_j) . F`` the generalised hand force, e(a) = (cos a, sin a)
+and e' its derivative. With theta_ddot = M^-1 (z - B theta_dot - T^T N), N = G - D phidd, the
+adjoint products in dpsi/dt reduce, with lambda = M^-1 psi_thetadot and Lambda = T lambda, to::
+
+    dpsi_theta/dt    =  T^T s,                s_m = Lambda . dG/dphi_m       (phidd fixed)
+    dpsi_thetadot/dt = -psi_theta + B lambda + T^T sigma,   sigma_m = Lambda . dN/dphid_m
+    dpsi_z/dt        = -lambda,
+
+with the closed forms (W = sum_j Lambda_j L_j e'(phi_j); a linear hand force
+F = K_p (p - p_a) + K_v v at hand position p and velocity v; beta, g as in the arm module)::
+
+    s_m = -Lambda_m (S phidd)_m + phidd_m (S^T Lambda)_m + Lambda_m (D phid^2)_m
+          - phid_m^2 (D Lambda)_m + Lambda_m beta_m g . e_m
+          + Lambda_m L_m e_m . F - L_m W . (K_p e'_m - phid_m K_v e_m),
+    sigma_m = 2 phid_m (S^T Lambda)_m - L_m W . (K_v e'_m).
+
+For a general hand force the numpy backend uses the force's Jacobians dF/dp and dF/dv at each
+point in place of K_p and K_v. The tests compare this field with ``-(df/dX)^T psi`` built from
+:meth:`~mtc_planner.core.arm.Arm.state_jacobian`, for both backends.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import os
+from typing import Optional
+
+import numpy as np
+
+from mtc_planner.core.arm import Arm
+from mtc_planner.core.forces import Spring
+from mtc_planner.core.tableaus import Tableau
+
+try:  # numba is optional: the numpy backend computes the same numbers without it.
+    import numba
+except ImportError:  # pragma: no cover - exercised where numba is not installed
+    numba = None
+
+__all__ = ['HAVE_NUMBA', 'BACKENDS', 'KernelModel', 'Kernels', 'make_kernels', 'state_size',
+           'idx', 'rhs_numpy']
+
+# MTC_PLANNER_NO_NUMBA=1 hides numba, so the numpy fallback can be measured and tested.
+HAVE_NUMBA = numba is not None and os.environ.get('MTC_PLANNER_NO_NUMBA', '') in ('', '0')
+BACKENDS = ('auto', 'numba', 'numpy')
+
+
+def state_size(n: int) -> int:
+    """Return the length 6n + 1 of the augmented state Y for an n-joint arm."""
+    return 6 * n + 1
+
+
+class idx:  # noqa: N801 - a namespace of index helpers
+    """Named slices into the augmented state Y (``idx.theta(n)`` and so on)."""
+
+    @staticmethod
+    def theta(n):
+        """Return the slice of the joint angles theta, rad."""
+        return slice(0, n)
+
+    @staticmethod
+    def theta_dot(n):
+        """Return the slice of the joint velocities, rad/s."""
+        return slice(n, 2 * n)
+
+    @staticmethod
+    def z(n):
+        """Return the slice of the joint torques z, N m."""
+        return slice(2 * n, 3 * n)
+
+    @staticmethod
+    def x(n):
+        """Return the slice of the state X = (theta, theta_dot, z)."""
+        return slice(0, 3 * n)
+
+    @staticmethod
+    def psi(n):
+        """Return the slice of the costate (3n components)."""
+        return slice(3 * n, 6 * n)
+
+    @staticmethod
+    def psi_theta(n):
+        """Return the slice of psi_theta."""
+        return slice(3 * n, 4 * n)
+
+    @staticmethod
+    def psi_theta_dot(n):
+        """Return the slice of psi_thetadot."""
+        return slice(4 * n, 5 * n)
+
+    @staticmethod
+    def psi_z(n):
+        """Return the slice of the costate of z, equal to the torque rate u, N m/s."""
+        return slice(5 * n, 6 * n)
+
+    @staticmethod
+    def state_costate(n):
+        """Return the slice of the state and costate (everything but the cost)."""
+        return slice(0, 6 * n)
+
+    @staticmethod
+    def cost(n):
+        """Return the index of the accumulated cost c."""
+        return 6 * n
+
+
+@dataclass(frozen=True, eq=False)
+class KernelModel:
+    """
+    Constant coefficients of the arm's dynamics in the kernels' absolute-angle form.
+
+    Attributes
+    ----------
+    n : int
+        Number of joints.
+    c : ndarray, shape (n, n)
+        Lagrangian coefficients c_jk, kg m^2 (payload folded in).
+    beta : ndarray, shape (n,)
+        First mass moments beta_j of links j..n about joint j, kg m.
+    length : ndarray, shape (n,)
+        Link lengths, m.
+    visc : ndarray, shape (n,)
+        Joint viscosities, N m s/rad.
+    gravity : ndarray, shape (2,)
+        Gravity plane vector, m/s^2.
+    kp, kv : ndarray, shape (2, 2)
+        Linear hand force F = kp (p - anchor) + kv v, N/m and N s/m (zero without one).
+    anchor : ndarray, shape (2,)
+        Anchor of the linear hand force, m.
+    force : HandForce or None
+        The arm's hand force when it is not a linear one (numpy backend only), else None.
+    has_force : bool
+        Whether any hand force acts.
+    packed : ndarray
+        ``(c, beta, length, visc, gravity, kp, anchor, kv)`` flattened, for the numba kernels.
+
+    """
+
+    n: int
+    c: np.ndarray
+    beta: np.ndarray
+    length: np.ndarray
+    visc: np.ndarray
+    gravity: np.ndarray
+    kp: np.ndarray
+    kv: np.ndarray
+    anchor: np.ndarray
+    force: Optional[object]
+    has_force: bool
+    packed: np.ndarray
+
+    @classmethod
+    def from_arm(cls, arm: Arm) -> 'KernelModel':
+        """
+        Build the coefficients from an :class:`~mtc_planner.core.arm.Arm`.
+
+        They follow the derivation in :mod:`mtc_planner.core.arm` (which keeps its own
+        copies private); the tests compare the resulting dynamics with the arm's.
+        """
+        eff = arm.effective_params
+        n = eff.n
+        tail = np.concatenate([np.cumsum(eff.mass[::-1])[::-1][1:], [0.0]])
+        beta = eff.mass * eff.com + eff.length * tail
+        j = np.arange(n)
+        lo, hi = np.minimum.outer(j, j), np.maximum.outer(j, j)
+        c = eff.length[lo] * beta[hi]
+        c[j, j] = eff.inertia + eff.length ** 2 * tail
+        kp, kv, anchor = np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(2)
+        hf = arm.hand_force
+        general = None
+        if isinstance(hf, Spring):
+            kp = -hf.stiffness * np.eye(2)
+            anchor = np.array(hf.anchor, dtype=float)
+        elif hf is not None:
+            general = hf
+        gravity = np.array(arm.gravity, dtype=float)
+        length, visc = eff.length.copy(), eff.viscosity.copy()
+        packed = np.concatenate([c.ravel(), beta, length, visc, gravity, kp.ravel(), anchor,
+                                 kv.ravel()])
+        return cls(n=n, c=c, beta=beta, length=length, visc=visc, gravity=gravity, kp=kp,
+                   kv=kv, anchor=anchor, force=general, has_force=hf is not None,
+                   packed=packed)
+
+    @property
+    def linear(self) -> bool:
+        """Return True when the hand force is absent or a linear spring (numba runs it)."""
+        return self.force is None
+
+
+# ===================================================================== numpy backend
+def rhs_numpy(model: KernelModel, t, y):
+    """
+    Return dY/dt for a batch of augmented states (numpy backend).
+
+    The arithmetic runs on columns of shape (B,) with Python loops over the n joints: for the
+    small n of arms this costs fewer numpy calls than (B, n, n) einsums.
+
+    Parameters
+    ----------
+    model : KernelModel
+        Arm coefficients.
+    t : ndarray, shape (B,)
+        Times, s (only time-dependent hand forces use them).
+    y : ndarray, shape (B, 6n + 1)
+        Augmented states.
+
+    Returns
+    -------
+    ndarray, shape (B, 6n + 1)
+
+    """
+    n = model.n
+    rng = range(n)
+    c, beta, length, visc = model.c, model.beta, model.length, model.visc
+    gx, gy = model.gravity
+    th = [y[:, i] for i in rng]
+    phi, phid = [th[0]], [y[:, n]]
+    for i in range(1, n):
+        phi.append(phi[-1] + th[i])
+        phid.append(phid[-1] + y[:, n + i])
+    cp = [np.cos(p) for p in phi]
+    sp = [np.sin(p) for p in phi]
+    phid2 = [p * p for p in phid]
+    # D (symmetric, D_jj = c_jj) and S (antisymmetric, S_jj = 0) as nested lists of columns.
+    d = [[c[j, j] if j == k else None for k in rng] for j in rng]
+    s = [[0.0] * n for _ in rng]
+    for j in rng:
+        for k in range(j + 1, n):
+            d[j][k] = d[k][j] = c[j, k] * (cp[j] * cp[k] + sp[j] * sp[k])
+            s[j][k] = c[j, k] * (sp[j] * cp[k] - cp[j] * sp[k])
+            s[k][j] = -s[j][k]
+    nv = [beta[j] * (gx * sp[j] - gy * cp[j]) + sum(s[j][k] * phid2[k] for k in rng if k != j)
+          for j in rng]
+    if model.has_force:
+        p = np.stack([sum(length[i] * cp[i] for i in rng), sum(length[i] * sp[i] for i in rng)],
+                     axis=1)
+        v = np.stack([-sum(length[i] * phid[i] * sp[i] for i in rng),
+                      sum(length[i] * phid[i] * cp[i] for i in rng)], axis=1)
+        if model.force is None:
+            force = (p - model.anchor) @ model.kp.T + v @ model.kv.T
+            kp = np.broadcast_to(model.kp, (y.shape[0], 2, 2))
+            kv = np.broadcast_to(model.kv, (y.shape[0], 2, 2))
+        else:
+            force = np.asarray(model.force.force(p, v, t), dtype=float)
+            kp, kv = model.force.jacobians(p, v, t)
+            kp, kv = np.asarray(kp, dtype=float), np.asarray(kv, dtype=float)
+        fx, fy = force[:, 0], force[:, 1]
+        nv = [nv[j] - length[j] * (cp[j] * fy - sp[j] * fx) for j in rng]
+    # r = z - B theta_dot - T^T N and M = T^T D T (reversed cumulative sums).
+    tail = [None] * n
+    run = 0.0
+    for i in reversed(rng):
+        run = run + nv[i]
+        tail[i] = run
+    r = [y[:, 2 * n + i] - visc[i] * y[:, n + i] - tail[i] for i in rng]
+    rows = [[None] * n for _ in rng]
+    for a in rng:
+        run = 0.0
+        for b in reversed(rng):
+            run = run + d[a][b]
+            rows[a][b] = run
+    m = [[None] * n for _ in rng]
+    for b in rng:
+        run = 0.0
+        for a in reversed(rng):
+            run = run + rows[a][b]
+            m[a][b] = run
+    pom = [y[:, 4 * n + i] for i in rng]
+    if n == 2:
+        det = m[0][0] * m[1][1] - m[0][1] * m[0][1]
+        acc = [(m[1][1] * r[0] - m[0][1] * r[1]) / det, (m[0][0] * r[1] - m[0][1] * r[0]) / det]
+        lam = [(m[1][1] * pom[0] - m[0][1] * pom[1]) / det,
+               (m[0][0] * pom[1] - m[0][1] * pom[0]) / det]
+    else:
+        mat = np.stack([np.stack(np.broadcast_arrays(*row, r[0]), axis=-1)[..., :n]
+                        for row in m], axis=-2)
+        sol = np.linalg.solve(mat, np.stack([np.stack(r, axis=1), np.stack(pom, axis=1)],
+                                            axis=2))
+        acc = [sol[:, i, 0] for i in rng]
+        lam = [sol[:, i, 1] for i in rng]
+    phidd, big = [acc[0]], [lam[0]]
+    for i in range(1, n):
+        phidd.append(phidd[-1] + acc[i])
+        big.append(big[-1] + lam[i])
+    st_lam = [sum(s[j][mm] * big[j] for j in rng if j != mm) for mm in rng]
+    d_lam = [sum(d[j][mm] * big[j] for j in rng) for mm in rng]
+    s_phidd = [sum(s[mm][j] * phidd[j] for j in rng if j != mm) for mm in rng]
+    d_phid2 = [sum(d[mm][j] * phid2[j] for j in rng) for mm in rng]
+    s_term = [-big[k] * s_phidd[k] + phidd[k] * st_lam[k] + big[k] * d_phid2[k]
+              - phid2[k] * d_lam[k] + big[k] * beta[k] * (gx * cp[k] + gy * sp[k]) for k in rng]
+    sigma = [2.0 * phid[k] * st_lam[k] for k in rng]
+    if model.has_force:
+        wx = -sum(big[j] * length[j] * sp[j] for j in rng)
+        wy = sum(big[j] * length[j] * cp[j] for j in rng)
+        # W^T K for K = kp, kv (row vectors), then projections on e_m and e'_m.
+        wkp0, wkp1 = wx * kp[:, 0, 0] + wy * kp[:, 1, 0], wx * kp[:, 0, 1] + wy * kp[:, 1, 1]
+        wkv0, wkv1 = wx * kv[:, 0, 0] + wy * kv[:, 1, 0], wx * kv[:, 0, 1] + wy * kv[:, 1, 1]
+        for k in rng:
+            s_term[k] = (s_term[k] + big[k] * length[k] * (cp[k] * fx + sp[k] * fy)
+                         - length[k] * ((cp[k] * wkp1 - sp[k] * wkp0)
+                                        - phid[k] * (cp[k] * wkv0 + sp[k] * wkv1)))
+            sigma[k] = sigma[k] - length[k] * (cp[k] * wkv1 - sp[k] * wkv0)
+    out = np.empty_like(y)
+    out[:, :n] = y[:, n:2 * n]
+    out[:, 2 * n:3 * n] = y[:, 5 * n:6 * n]
+    run_s, run_g = 0.0, 0.0
+    for i in reversed(rng):
+        run_s = run_s + s_term[i]
+        run_g = run_g + sigma[i]
+        out[:, n + i] = acc[i]
+        out[:, 3 * n + i] = run_s
+        out[:, 4 * n + i] = -y[:, 3 * n + i] + visc[i] * lam[i] + run_g
+        out[:, 5 * n + i] = -lam[i]
+    pz = y[:, 5 * n:6 * n]
+    out[:, 6 * n] = 0.5 * np.einsum('bi,bi->b', pz, pz)
+    return out
+
+
+def integrate_numpy(model: KernelModel, y0, t0, h, nsteps, tableau: Tableau, record=False):
+    """
+    Integrate a batch with a fixed-step explicit Runge-Kutta scheme (numpy backend).
+
+    Parameters
+    ----------
+    model : KernelModel
+        Arm coefficients.
+    y0 : ndarray, shape (B, 6n + 1)
+        Initial augmented states.
+    t0, h : ndarray, shape (B,)
+        Initial times and step sizes, s.
+    nsteps : ndarray of int, shape (B,)
+        Number of steps of each row (rows with fewer steps stop early).
+    tableau : Tableau
+        The scheme.
+    record : bool
+        Whether to return every step's state.
+
+    Returns
+    -------
+    y_end : ndarray, shape (B, 6n + 1)
+    trajectory : ndarray, shape (B, max(nsteps) + 1, 6n + 1), only if ``record``
+        Row b is valid up to index nsteps[b].
+
+    """
+    y = np.array(y0, dtype=float)
+    t = np.array(t0, dtype=float)
+    nsteps = np.asarray(nsteps)
+    kmax = int(nsteps.max()) if nsteps.size else 0
+    traj = np.empty((y.shape[0], kmax + 1, y.shape[1])) if record else None
+    if record:
+        traj[:, 0] = y
+    hc = np.asarray(h, dtype=float)[:, None]
+    uniform = bool(np.all(nsteps == kmax))
+    a, b, c = tableau.a, tableau.b, tableau.c
+    for k in range(kmax):
+        ks = []
+        for i in range(tableau.stages):
+            yi = y
+            for j in range(i):
+                if a[i, j] != 0.0:
+                    yi = yi + (a[i, j] * hc) * ks[j]
+            ks.append(rhs_numpy(model, t + c[i] * hc[:, 0], yi))
+        step = hc * sum(b[i] * ks[i] for i in range(tableau.stages) if b[i] != 0.0)
+        y = y + step if uniform else y + np.where((k < nsteps)[:, None], step, 0.0)
+        t = t + hc[:, 0]
+        if record:
+            traj[:, k + 1] = y
+    return (y, traj) if record else y
+
+
+# ===================================================================== numba backend
+if numba is not None:
+    # error_model='numpy': no zero-division checks (the inertia matrix is positive definite).
+    _njit = numba.njit(cache=True, nogil=True, error_model='numpy')
+    _njit_inline = numba.njit(cache=True, nogil=True, error_model='numpy', inline='always')
+
+    @_njit_inline
+    def _rhs_two(y, out, oo, prm, has_force):
+        # Two links, written out: twice as fast as the n-link loops. Layout of y and prm as
+        # in the module docstring and KernelModel.packed (c is 2 x 2 at prm[0:4]).
+        c00, c01, c11 = prm[0], prm[1], prm[3]
+        beta0, beta1, len0, len1, visc0, visc1 = prm[4], prm[5], prm[6], prm[7], prm[8], prm[9]
+        gx, gy = prm[10], prm[11]
+        c1, s1 = np.cos(y[0]), np.sin(y[0])
+        c2, s2 = np.cos(y[1]), np.sin(y[1])
+        cp0, sp0 = c1, s1
+        cp1, sp1 = c1 * c2 - s1 * s2, s1 * c2 + c1 * s2
+        pd0 = y[2]
+        pd1 = y[2] + y[3]
+        d01 = c01 * c2            # D_01 = c_01 cos(phi_0 - phi_1), phi_1 - phi_0 = theta_2
+        s01 = -c01 * s2           # S_01 = -S_10
+        fx = 0.0
+        fy = 0.0
+        if has_force:
+            px = len0 * cp0 + len1 * cp1 - prm[16]
+            py = len0 * sp0 + len1 * sp1 - prm[17]
+            vx = -len0 * pd0 * sp0 - len1 * pd1 * sp1
+            vy = len0 * pd0 * cp0 + len1 * pd1 * cp1
+            fx = prm[12] * px + prm[13] * py + prm[18] * vx + prm[19] * vy
+            fy = prm[14] * px + prm[15] * py + prm[20] * vx + prm[21] * vy
+        n0 = s01 * pd1 * pd1 + beta0 * (gx * sp0 - gy * cp0)
+        n1 = -s01 * pd0 * pd0 + beta1 * (gx * sp1 - gy * cp1)
+        if has_force:
+            n0 -= len0 * (cp0 * fy - sp0 * fx)
+            n1 -= len1 * (cp1 * fy - sp1 * fx)
+        r0 = y[4] - visc0 * y[2] - n0 - n1
+        r1 = y[5] - visc1 * y[3] - n1
+        m11 = c11
+        m01 = d01 + c11
+        m00 = c00 + 2.0 * d01 + c11
+        inv = 1.0 / (m00 * m11 - m01 * m01)
+        a0 = (m11 * r0 - m01 * r1) * inv
+        a1 = (m00 * r1 - m01 * r0) * inv
+        l0 = (m11 * y[8] - m01 * y[9]) * inv
+        l1 = (m00 * y[9] - m01 * y[8]) * inv
+        f0 = a0
+        f1 = a0 + a1
+        big0 = l0
+        big1 = l0 + l1
+        st0 = -s01 * big1
+        st1 = s01 * big0
+        dl0 = c00 * big0 + d01 * big1
+        dl1 = d01 * big0 + c11 * big1
+        q0 = pd0 * pd0
+        q1 = pd1 * pd1
+        v0 = (-big0 * s01 * f1 + f0 * st0 + big0 * (c00 * q0 + d01 * q1) - q0 * dl0
+              + big0 * beta0 * (gx * cp0 + gy * sp0))
+        v1 = (big1 * s01 * f0 + f1 * st1 + big1 * (d01 * q0 + c11 * q1) - q1 * dl1
+              + big1 * beta1 * (gx * cp1 + gy * sp1))
+        g0 = 2.0 * pd0 * st0
+        g1 = 2.0 * pd1 * st1
+        if has_force:
+            wx = -big0 * len0 * sp0 - big1 * len1 * sp1
+            wy = big0 * len0 * cp0 + big1 * len1 * cp1
+            wkp0 = wx * prm[12] + wy * prm[14]
+            wkp1 = wx * prm[13] + wy * prm[15]
+            wkv0 = wx * prm[18] + wy * prm[20]
+            wkv1 = wx * prm[19] + wy * prm[21]
+            v0 += (big0 * len0 * (cp0 * fx + sp0 * fy)
+                   - len0 * ((cp0 * wkp1 - sp0 * wkp0) - pd0 * (cp0 * wkv0 + sp0 * wkv1)))
+            v1 += (big1 * len1 * (cp1 * fx + sp1 * fy)
+                   - len1 * ((cp1 * wkp1 - sp1 * wkp0) - pd1 * (cp1 * wkv0 + sp1 * wkv1)))
+            g0 -= len0 * (cp0 * wkv1 - sp0 * wkv0)
+            g1 -= len1 * (cp1 * wkv1 - sp1 * wkv0)
+        out[oo] = y[2]
+        out[oo + 1] = y[3]
+        out[oo + 2] = a0
+        out[oo + 3] = a1
+        out[oo + 4] = y[10]
+        out[oo + 5] = y[11]
+        out[oo + 6] = v0 + v1
+        out[oo + 7] = v1
+        out[oo + 8] = -y[6] + visc0 * l0 + g0 + g1
+        out[oo + 9] = -y[7] + visc1 * l1 + g1
+        out[oo + 10] = -l0
+        out[oo + 11] = -l1
+        out[oo + 12] = 0.5 * (y[10] * y[10] + y[11] * y[11])
+
+    @_njit_inline
+    def _rhs_general(y, out, oo, n, prm, has_force, ws):
+        # n links; ws holds 13 vectors of n and the matrices D, S, M (n x n each).
+        c = prm[0:n * n].reshape((n, n))
+        beta = prm[n * n:n * n + n]
+        length = prm[n * n + n:n * n + 2 * n]
+        visc = prm[n * n + 2 * n:n * n + 3 * n]
+        o = n * n + 3 * n
+        gx, gy = prm[o], prm[o + 1]
+        kp = prm[o + 2:o + 6]
+        anchor = prm[o + 6:o + 8]
+        kv = prm[o + 8:o + 12]
+        cp, sp, phid = ws[0:n], ws[n:2 * n], ws[2 * n:3 * n]
+        nv, r, acc = ws[3 * n:4 * n], ws[4 * n:5 * n], ws[5 * n:6 * n]
+        lam, phidd, big = ws[6 * n:7 * n], ws[7 * n:8 * n], ws[8 * n:9 * n]
+        s_term, sigma, tmp = ws[9 * n:10 * n], ws[10 * n:11 * n], ws[11 * n:12 * n]
+        tmp2 = ws[12 * n:13 * n]
+        o = 13 * n
+        dm = ws[o:o + n * n].reshape((n, n))
+        sm = ws[o + n * n:o + 2 * n * n].reshape((n, n))
+        mm = ws[o + 2 * n * n:o + 3 * n * n].reshape((n, n))
+        phi = 0.0
+        pdv = 0.0
+        for i in range(n):
+            phi += y[i]
+            pdv += y[n + i]
+            cp[i] = np.cos(phi)
+            sp[i] = np.sin(phi)
+            phid[i] = pdv
+        for j in range(n):
+            for k in range(n):
+                dm[j, k] = c[j, k] * (cp[j] * cp[k] + sp[j] * sp[k])
+                sm[j, k] = c[j, k] * (sp[j] * cp[k] - cp[j] * sp[k])
+        fx = 0.0
+        fy = 0.0
+        if has_force:
+            px, py, vx, vy = -anchor[0], -anchor[1], 0.0, 0.0
+            for i in range(n):
+                px += length[i] * cp[i]
+                py += length[i] * sp[i]
+                vx -= length[i] * phid[i] * sp[i]
+                vy += length[i] * phid[i] * cp[i]
+            fx = kp[0] * px + kp[1] * py + kv[0] * vx + kv[1] * vy
+            fy = kp[2] * px + kp[3] * py + kv[2] * vx + kv[3] * vy
+        for j in range(n):
+            acc_j = beta[j] * (gx * sp[j] - gy * cp[j])
+            for k in range(n):
+                acc_j += sm[j, k] * phid[k] * phid[k]
+            if has_force:
+                acc_j -= length[j] * (cp[j] * fy - sp[j] * fx)
+            nv[j] = acc_j
+        total = 0.0
+        for i in range(n - 1, -1, -1):
+            total += nv[i]
+            r[i] = y[2 * n + i] - visc[i] * y[n + i] - total
+        # M = T^T D T by reversed cumulative sums over rows, then columns.
+        for a in range(n):
+            run = 0.0
+            for b in range(n - 1, -1, -1):
+                run += dm[a, b]
+                mm[a, b] = run
+        for b in range(n):
+            run = 0.0
+            for a in range(n - 1, -1, -1):
+                run += mm[a, b]
+                mm[a, b] = run
+        # Cholesky factor (lower triangle of mm, in place), then M acc = r, M lam = psi_w.
+        for j in range(n):
+            sdiag = mm[j, j]
+            for k in range(j):
+                sdiag -= mm[j, k] * mm[j, k]
+            mm[j, j] = np.sqrt(sdiag)
+            for i in range(j + 1, n):
+                sij = mm[i, j]
+                for k in range(j):
+                    sij -= mm[i, k] * mm[j, k]
+                mm[i, j] = sij / mm[j, j]
+        for i in range(n):
+            tmp2[i] = y[4 * n + i]
+        for rhs_vec, sol in ((r, acc), (tmp2, lam)):
+            for i in range(n):
+                v = rhs_vec[i]
+                for k in range(i):
+                    v -= mm[i, k] * tmp[k]
+                tmp[i] = v / mm[i, i]
+            for i in range(n - 1, -1, -1):
+                v = tmp[i]
+                for k in range(i + 1, n):
+                    v -= mm[k, i] * sol[k]
+                sol[i] = v / mm[i, i]
+        run_a = 0.0
+        run_l = 0.0
+        for i in range(n):
+            run_a += acc[i]
+            run_l += lam[i]
+            phidd[i] = run_a
+            big[i] = run_l
+        wx = 0.0
+        wy = 0.0
+        for j in range(n):
+            wx -= big[j] * length[j] * sp[j]
+            wy += big[j] * length[j] * cp[j]
+        wkp0 = wx * kp[0] + wy * kp[2]
+        wkp1 = wx * kp[1] + wy * kp[3]
+        wkv0 = wx * kv[0] + wy * kv[2]
+        wkv1 = wx * kv[1] + wy * kv[3]
+        for k in range(n):
+            st = 0.0
+            dl = 0.0
+            sphi = 0.0
+            dphi2 = 0.0
+            for j in range(n):
+                st += sm[j, k] * big[j]
+                dl += dm[j, k] * big[j]
+                sphi += sm[k, j] * phidd[j]
+                dphi2 += dm[k, j] * phid[j] * phid[j]
+            val = (-big[k] * sphi + phidd[k] * st + big[k] * dphi2 - phid[k] * phid[k] * dl
+                   + big[k] * beta[k] * (gx * cp[k] + gy * sp[k]))
+            sg = 2.0 * phid[k] * st
+            if has_force:
+                val += (big[k] * length[k] * (cp[k] * fx + sp[k] * fy)
+                        - length[k] * ((cp[k] * wkp1 - sp[k] * wkp0)
+                                       - phid[k] * (cp[k] * wkv0 + sp[k] * wkv1)))
+                sg -= length[k] * (cp[k] * wkv1 - sp[k] * wkv0)
+            s_term[k] = val
+            sigma[k] = sg
+        run_s = 0.0
+        run_g = 0.0
+        cost = 0.0
+        for i in range(n - 1, -1, -1):
+            run_s += s_term[i]
+            run_g += sigma[i]
+            out[oo + i] = y[n + i]
+            out[oo + n + i] = acc[i]
+            out[oo + 2 * n + i] = y[5 * n + i]
+            out[oo + 3 * n + i] = run_s
+            out[oo + 4 * n + i] = -y[3 * n + i] + visc[i] * lam[i] + run_g
+            out[oo + 5 * n + i] = -lam[i]
+            cost += y[5 * n + i] * y[5 * n + i]
+        out[oo + 6 * n] = 0.5 * cost
+
+    @_njit_inline
+    def _rhs_any(y, out, oo, n, prm, has_force, ws):
+        if n == 2:
+            _rhs_two(y, out, oo, prm, has_force)
+        else:
+            _rhs_general(y, out, oo, n, prm, has_force, ws)
+
+    @_njit
+    def _rhs_batch_nb(y, out, n, prm, has_force):
+        ws = np.empty(13 * n + 3 * n * n)
+        m = y.shape[1]
+        flat = out.reshape(-1)
+        for b in range(y.shape[0]):
+            _rhs_any(y[b], flat, b * m, n, prm, has_force, ws)
+
+    @_njit
+    def _integrate_nb(y0, h, nsteps, ta, tb, y_end, traj, record, n, prm, has_force):
+        m = y0.shape[1]
+        stages = tb.size
+        ws = np.empty(13 * n + 3 * n * n)
+        kk = np.empty(stages * m)
+        yt = np.empty(m)
+        y = np.empty(m)
+        for b in range(y0.shape[0]):
+            hb = h[b]
+            for i in range(m):
+                y[i] = y0[b, i]
+                if record:
+                    traj[b, 0, i] = y[i]
+            for k in range(nsteps[b]):
+                for st in range(stages):
+                    for i in range(m):
+                        yt[i] = y[i]
+                    for j in range(st):
+                        w = hb * ta[st, j]
+                        if w != 0.0:
+                            for i in range(m):
+                                yt[i] += w * kk[j * m + i]
+                    _rhs_any(yt, kk, st * m, n, prm, has_force, ws)
+                for st in range(stages):
+                    w = hb * tb[st]
+                    if w != 0.0:
+                        for i in range(m):
+                            y[i] += w * kk[st * m + i]
+                if record:
+                    for i in range(m):
+                        traj[b, k + 1, i] = y[i]
+            for i in range(m):
+                y_end[b, i] = y[i]
+
+
+# ===================================================================== backend facade
+class Kernels:
+    """
+    Evaluate and integrate the state-costate system of one arm model.
+
+    Parameters
+    ----------
+    model : KernelModel
+    backend : {'numba', 'numpy'}
+        Implementation; both give the same numbers to round-off.
+
+    Attributes
+    ----------
+    nrhs : int
+        Right-hand-side evaluations so far (one per batch row and stage).
+
+    """
+
+    def __init__(self, model: KernelModel, backend: str):
+        """Bind the model to a backend, or raise ValueError if the backend cannot run it."""
+        if backend not in ('numba', 'numpy'):
+            raise ValueError(f"backend must be 'numba' or 'numpy', got {backend!r}")
+        if backend == 'numba' and not HAVE_NUMBA:
+            raise ValueError('backend numba requested but numba is not available')
+        if backend == 'numba' and not model.linear:
+            raise ValueError('backend numba supports no hand force or a Spring; use numpy for '
+                             f'{type(model.force).__name__}')
+        self.model = model
+        self.backend = backend
+        self.nrhs = 0
+
+    @property
+    def n(self) -> int:
+        """Return the number of joints."""
+        return self.model.n
+
+    def rhs(self, t, y):
+        """Return dY/dt, shape (B, 6n + 1), for states ``y`` (B, 6n + 1) at times ``t`` (B,)."""
+        y = np.ascontiguousarray(y, dtype=float)
+        self.nrhs += y.shape[0]
+        if self.backend == 'numpy':
+            t = np.broadcast_to(np.asarray(t, dtype=float), (y.shape[0],))
+            return rhs_numpy(self.model, t, y)
+        out = np.empty_like(y)
+        _rhs_batch_nb(y, out, self.model.n, self.model.packed, self.model.has_force)
+        return out
+
+    def integrate(self, y0, t0, h, nsteps, tableau: Tableau, record=False):
+        """
+        Integrate a batch with a fixed-step scheme; arguments as :func:`integrate_numpy`.
+
+        ``t0``, ``h`` and ``nsteps`` broadcast to shape (B,).
+        """
+        y0 = np.ascontiguousarray(y0, dtype=float)
+        rows = y0.shape[0]
+        nsteps = np.ascontiguousarray(np.broadcast_to(nsteps, (rows,)), dtype=np.int64)
+        h = np.ascontiguousarray(np.broadcast_to(h, (rows,)), dtype=float)
+        self.nrhs += tableau.stages * int(nsteps.sum())
+        if self.backend == 'numpy':
+            t0 = np.broadcast_to(np.asarray(t0, dtype=float), (rows,))
+            return integrate_numpy(self.model, y0, t0, h, nsteps, tableau, record)
+        y_end = np.empty_like(y0)
+        kmax = int(nsteps.max()) if rows else 0
+        traj = np.empty((rows, kmax + 1, y0.shape[1]) if record else (1, 1, 1))
+        _integrate_nb(y0, h, nsteps, tableau.a, tableau.b, y_end, traj, record,
+                      self.model.n, self.model.packed, self.model.has_force)
+        return (y_end, traj) if record else y_end
+
+
+def resolve_backend(backend: str, model: KernelModel) -> str:
+    """
+    Return the concrete backend for ``backend`` in :data:`BACKENDS`.
+
+    'auto' is numba when it is importable and the hand force is linear, numpy otherwise.
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f'backend must be one of {BACKENDS}, got {backend!r}')
+    if backend == 'auto':
+        return 'numba' if HAVE_NUMBA and model.linear else 'numpy'
+    return backend
+
+
+def make_kernels(arm: Arm, backend: str = 'auto') -> Kernels:
+    """Return :class:`Kernels` for ``arm`` on ``backend`` (see :func:`resolve_backend`)."""
+    model = KernelModel.from_arm(arm)
+    return Kernels(model, resolve_backend(backend, model))

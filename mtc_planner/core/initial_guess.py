@@ -1,0 +1,296 @@
+# Copyright 2026 mtc_planner developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Initial guesses for the torque-change solvers, derived from the minimum-jerk movement.
+
+No hand tuning: the guess is the minimum-jerk trajectory of the same movement (Flash & Hogan
+1985, via :mod:`~mtc_planner.core.minjerk`) and the costate that would make it optimal.
+
+* Reference joint trajectory. ``'hand'``: the minimum-jerk hand path mapped to joint space by
+  inverse kinematics (two-link arms; qd = J^-1 v, qdd = J^-1 (a - Jdot qd)). ``'joint'``: a
+  minimum-jerk quintic spline in joint space through the via postures (any n; used when the
+  hand path comes near a kinematic singularity, where the 'hand' mapping has unbounded joint
+  accelerations). Via passage times are the minimum-jerk optimal times in both.
+* Costate. Along any trajectory, the optimality conditions of eq. 5.6 other than the last one
+  determine the costate from the torque z(t) = inverse dynamics of the trajectory::
+
+      psi_z = dz/dt,   psi_thetadot = -M d2z/dt2,
+      psi_theta = -d(psi_thetadot)/dt + B lambda + T^T sigma(lambda),   lambda = -d2z/dt2,
+
+  (the second from dpsi_z/dt = -M^-1 psi_thetadot, the third from the psi_thetadot equation;
+  see :mod:`~mtc_planner.core.hamiltonian`). The time derivatives are taken by seven-point
+  finite-difference stencils (one-sided at the ends of each phase, so that the jump of
+  psi_theta at a via point is kept: its size gives the guess of the via multiplier nu from
+  J^T nu = psi_theta(t_v+) - psi_theta(t_v-)).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mtc_planner.core.hamiltonian import idx, Kernels
+from mtc_planner.core.minjerk import minimum_jerk, point_to_point_coefficients
+from mtc_planner.core.problem import MovementProblem
+
+__all__ = ['REFERENCES', 'Reference', 'reference_trajectory', 'costate_along',
+           'via_jump_multiplier']
+
+REFERENCES = ('auto', 'hand', 'joint')
+
+# |sin(theta_2)| below which the hand-to-joint mapping counts as near-singular ('auto' then
+# uses the joint-space reference): there the joint accelerations of a straight hand path
+# grow like 1 / sin(theta_2).
+_SINGULAR_SIN = 0.05
+# Stencil spacing as a fraction of the movement time, s / s: small against the time scale of
+# the movement, large enough that the third derivative is not swamped by round-off.
+_STENCIL_FRACTION = 2e-3
+# Number of points per phase used to check the 'hand' reference for singularity.
+_SINGULARITY_PROBES = 64
+
+
+def _fd_weights(offsets: np.ndarray, orders=(1, 2, 3)) -> np.ndarray:
+    """Return finite-difference weights (len(orders), len(offsets)) for unit spacing."""
+    k = offsets.size
+    vander = offsets[None, :] ** np.arange(k)[:, None]
+    out = []
+    fact = 1.0
+    for order in range(max(orders) + 1):
+        if order:
+            fact *= order
+        if order in orders:
+            rhs = np.zeros(k)
+            rhs[order] = fact
+            out.append(np.linalg.solve(vander, rhs))
+    return np.array(out)
+
+
+_CENTRAL = np.arange(-3.0, 4.0)
+_FORWARD = np.arange(0.0, 7.0)
+_BACKWARD = -_FORWARD[::-1]
+_WEIGHTS = {name: _fd_weights(off) for name, off in
+            (('central', _CENTRAL), ('forward', _FORWARD), ('backward', _BACKWARD))}
+_OFFSETS = {'central': _CENTRAL, 'forward': _FORWARD, 'backward': _BACKWARD}
+
+
+@dataclass(frozen=True, eq=False)
+class Reference:
+    """
+    A reference joint trajectory evaluable at any time, and its via passage times.
+
+    Attributes
+    ----------
+    kind : str
+        'hand' or 'joint' (see the module docstring).
+    via_times : ndarray, shape (m,)
+        Passage times of the via points, s.
+
+    """
+
+    kind: str
+    via_times: np.ndarray
+    _problem: MovementProblem
+    _spline: object
+
+    def __call__(self, t):
+        """
+        Return joint angles, velocities and accelerations at times ``t``.
+
+        Parameters
+        ----------
+        t : ndarray, shape (N,)
+            Times, s.
+
+        Returns
+        -------
+        q, qd, qdd : ndarray, shape (N, n)
+            rad, rad/s, rad/s^2.
+
+        """
+        t = np.asarray(t, dtype=float)
+        if self.kind == 'joint':
+            return tuple(_spline_eval(self._spline, t, nu) for nu in range(3))
+        arm = self._problem.arm
+        pos, vel, acc = (self._spline(t, nu) for nu in range(3))
+        q = arm.inverse_kinematics(pos, elbow=self._problem.elbow)
+        # IK returns theta_1 in (-pi, pi]; keep it on the start's branch.
+        q0 = self._problem.q0[0]
+        q[:, 0] = q0 + np.angle(np.exp(1j * (q[:, 0] - q0)))
+        jac = arm.jacobian(q)
+        qd = np.linalg.solve(jac, vel[..., None])[..., 0]
+        bias = np.einsum('nij,nj->ni', arm.jacobian_dot(q, qd), qd)
+        qdd = np.linalg.solve(jac, (acc - bias)[..., None])[..., 0]
+        return q, qd, qdd
+
+
+def _joint_spline(c: np.ndarray, knots: np.ndarray, via: np.ndarray, duration: float):
+    """
+    Return the joint-space minimum-jerk spline through via postures at given knots.
+
+    Same construction as :mod:`~mtc_planner.core.minjerk` (quintic plus truncated fifth
+    powers), in any dimension d: ``c`` (6, d) point-to-point coefficients, ``knots`` (m,)
+    normalised passage times, ``via`` (m, d) postures.
+    """
+    m = knots.size
+    if m == 0:
+        return c, knots, np.zeros((0, c.shape[1])), duration
+    s = knots[:, None] ** np.arange(6)
+    resid = via - s @ c
+    tail = 1.0 - knots
+    a = np.zeros((3 + m, 3 + m))
+    a[0, :3] = (1.0, 1.0, 1.0)
+    a[1, :3] = (3.0, 4.0, 5.0)
+    a[2, :3] = (6.0, 12.0, 20.0)
+    a[0, 3:] = tail ** 5 / 120.0
+    a[1, 3:] = tail ** 4 / 24.0
+    a[2, 3:] = tail ** 3 / 6.0
+    a[3:, 0] = knots ** 3
+    a[3:, 1] = knots ** 4
+    a[3:, 2] = knots ** 5
+    a[3:, 3:] = np.maximum(knots[:, None] - knots[None, :], 0.0) ** 5 / 120.0
+    rhs = np.zeros((3 + m, c.shape[1]))
+    rhs[3:] = resid
+    sol = np.linalg.solve(a, rhs)
+    total = c.copy()
+    total[3:] += sol[:3]
+    return total, knots, sol[3:], duration
+
+
+_FACT = np.array([1.0, 1.0, 2.0, 6.0, 24.0, 120.0])
+
+
+def _spline_eval(spline, t: np.ndarray, nu: int) -> np.ndarray:
+    """Evaluate the nu-th time derivative of a :func:`_joint_spline` at ``t`` (N,)."""
+    coeff, knots, jumps, duration = spline
+    s = t / duration
+    j = np.arange(nu, 6)
+    cn = coeff[nu:] * (_FACT[j] / _FACT[j - nu])[:, None]
+    out = (s[:, None] ** (j - nu)) @ cn
+    if knots.size:
+        out = out + (np.maximum(s[:, None] - knots, 0.0) ** (5 - nu) / _FACT[5 - nu]) @ jumps
+    return out / duration ** nu
+
+
+def _via_postures(problem: MovementProblem, via_times: np.ndarray) -> np.ndarray:
+    """Return joint postures at the via points, shape (m, n)."""
+    arm = problem.arm
+    if problem.n == 2:
+        q = arm.inverse_kinematics(problem.via, elbow=problem.elbow)
+        q[:, 0] = problem.q0[0] + np.angle(np.exp(1j * (q[:, 0] - problem.q0[0])))
+        return q
+    # Redundant arm: Gauss-Newton on the hand position from the posture interpolated in
+    # time, minimum-norm steps (the IK has no closed form).
+    s = (via_times / problem.duration)[:, None]
+    q = problem.q0 + (problem.qf - problem.q0) * (10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5)
+    for _ in range(50):
+        err = problem.via - arm.forward_kinematics(q)
+        if np.max(np.abs(err)) < 1e-12:
+            break
+        q = q + np.einsum('kij,kj->ki', np.linalg.pinv(arm.jacobian(q)), err)
+    return q
+
+
+def reference_trajectory(problem: MovementProblem, kind: str = 'auto') -> Reference:
+    """
+    Return the minimum-jerk reference of ``problem`` in joint space.
+
+    Parameters
+    ----------
+    problem : MovementProblem
+        The movement.
+    kind : {'auto', 'hand', 'joint'}
+        'auto' is 'hand' for two-link arms whose minimum-jerk hand path stays away from the
+        stretched and folded postures (|sin theta_2| >= 0.05), 'joint' otherwise.
+
+    Returns
+    -------
+    Reference
+
+    """
+    if kind not in REFERENCES:
+        raise ValueError(f'reference must be one of {REFERENCES}, got {kind!r}')
+    T = problem.duration
+    hand = minimum_jerk(problem.hand_start, problem.hand_goal, T,
+                        via=problem.via if problem.n_via else None, dt=None)
+    via_times = np.array(hand.via_times, dtype=float)
+    if kind == 'auto':
+        kind = 'joint'
+        if problem.n == 2:
+            probe = np.linspace(0.0, T, _SINGULARITY_PROBES)
+            q = problem.arm.inverse_kinematics(hand.spline(probe), elbow=problem.elbow)
+            if np.min(np.abs(np.sin(q[:, 1]))) >= _SINGULAR_SIN:
+                kind = 'hand'
+    if kind == 'hand':
+        if problem.n != 2:
+            raise ValueError(f"reference 'hand' needs a two-link arm, this one has n={problem.n}")
+        return Reference('hand', via_times, problem, hand.spline)
+    c = point_to_point_coefficients(problem.q0, problem.qf, T)
+    spline = _joint_spline(c, via_times / T, _via_postures(problem, via_times), T)
+    return Reference('joint', via_times, problem, spline)
+
+
+def costate_along(problem: MovementProblem, reference: Reference, kernels: Kernels,
+                  times: np.ndarray, sides: np.ndarray) -> np.ndarray:
+    """
+    Return augmented states Y = (X, psi, 0) consistent with the reference at ``times``.
+
+    Parameters
+    ----------
+    problem : MovementProblem
+        The movement.
+    reference : Reference
+        Its reference trajectory.
+    kernels : Kernels
+        Evaluates the costate field (for the B lambda + T^T sigma term).
+    times : ndarray, shape (K,)
+        Times, s.
+    sides : ndarray of str, shape (K,)
+        'central', 'forward' (first node of a phase) or 'backward' (last node of a phase):
+        the side of the finite-difference stencil.
+
+    Returns
+    -------
+    ndarray, shape (K, 6n + 1)
+
+    """
+    arm, n = problem.arm, problem.n
+    delta = _STENCIL_FRACTION * problem.duration
+    offsets = np.stack([_OFFSETS[side] for side in sides])          # (K, 7)
+    weights = np.stack([_WEIGHTS[side] for side in sides])          # (K, 3, 7)
+    tt = (np.asarray(times, dtype=float)[:, None] + delta * offsets).ravel()
+    q, qd, qdd = reference(tt)
+    z = arm.inverse_dynamics(q, qd, qdd, tt).reshape(len(times), 7, n)
+    mass = arm.inertia_matrix(q).reshape(len(times), 7, n, n)
+    dz = np.einsum('kdj,kjn->kdn', weights, z) / (delta ** np.arange(1, 4))[None, :, None]
+    dmass = np.einsum('kj,kjab->kab', weights[:, 0], mass) / delta
+    centre = np.argmin(np.abs(offsets), axis=1)
+    pick = np.arange(len(times))
+    m0 = mass[pick, centre]
+    y = np.zeros((len(times), 6 * n + 1))
+    y[:, idx.theta(n)] = q.reshape(len(times), 7, n)[pick, centre]
+    y[:, idx.theta_dot(n)] = qd.reshape(len(times), 7, n)[pick, centre]
+    y[:, idx.z(n)] = z[pick, centre]
+    y[:, idx.psi_z(n)] = dz[:, 0]
+    y[:, idx.psi_theta_dot(n)] = -np.einsum('kab,kb->ka', m0, dz[:, 1])
+    dpsi_w = -(np.einsum('kab,kb->ka', dmass, dz[:, 1]) + np.einsum('kab,kb->ka', m0, dz[:, 2]))
+    field = kernels.rhs(np.asarray(times, dtype=float), y)[:, idx.psi_theta_dot(n)]
+    y[:, idx.psi_theta(n)] = -dpsi_w + field
+    return y
+
+
+def via_jump_multiplier(arm, q: np.ndarray, jump: np.ndarray) -> np.ndarray:
+    """
+    Return the least-squares nu with J(q)^T nu = jump (the via multiplier guess), shape (2,).
+
+    Parameters
+    ----------
+    arm : Arm
+        The arm model.
+    q : ndarray, shape (n,)
+        Posture at the via point, rad.
+    jump : ndarray, shape (n,)
+        psi_theta(t_v+) - psi_theta(t_v-).
+
+    """
+    return np.linalg.lstsq(arm.jacobian(q).T, jump, rcond=None)[0]

@@ -1,0 +1,95 @@
+# Copyright 2026 mtc_planner developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Minimum torque-change planning (Uno, Kawato & Suzuki 1989): the entry point and warm-up.
+
+``plan_min_torque_change(problem, method='msn', **options)`` maps ``method`` to a solver
+class, scipy style, and rejects options the solver does not take:
+
+* ``'msn'``: :class:`~mtc_planner.core.multiple_shooting.MultipleShooting`, the fast solver
+  (multiple shooting, Newton with line search, minimum-jerk start, via points with optimal
+  passage times);
+* ``'shooting'``: :class:`~mtc_planner.core.shooting.PaperShooting`, the paper's scheme
+  (eqs. 5.7 to 5.11, alpha = 0 start, slowdown gamma = 0.4).
+
+:func:`warmup` compiles (or loads from numba's on-disk cache) every compiled kernel, so that
+no request pays for compilation; nodes call it when they start.
+"""
+
+from __future__ import annotations
+
+import inspect
+import time
+
+from mtc_planner.core.arm import Arm
+from mtc_planner.core.forces import Spring
+from mtc_planner.core.hamiltonian import HAVE_NUMBA
+from mtc_planner.core.multiple_shooting import MultipleShooting
+from mtc_planner.core.problem import MovementProblem
+from mtc_planner.core.result import TorqueChangeResult
+from mtc_planner.core.shooting import PaperShooting
+
+__all__ = ['METHODS', 'DEFAULT_METHOD', 'plan_min_torque_change', 'solver_for', 'warmup']
+
+METHODS = {MultipleShooting.method: MultipleShooting, PaperShooting.method: PaperShooting}
+DEFAULT_METHOD = MultipleShooting.method
+
+
+def solver_for(problem: MovementProblem, method: str = DEFAULT_METHOD, **options):
+    """
+    Return the solver object for ``method`` with ``options`` (not yet run).
+
+    Raises
+    ------
+    ValueError
+        For an unknown method or an option the method does not take (naming it).
+
+    """
+    if method not in METHODS:
+        raise ValueError(f'method must be one of {sorted(METHODS)}, got {method!r}')
+    cls = METHODS[method]
+    accepted = [name for name, par in inspect.signature(cls.__init__).parameters.items()
+                if par.kind == par.KEYWORD_ONLY]
+    unknown = sorted(set(options) - set(accepted))
+    if unknown:
+        raise ValueError(f'unknown option(s) {unknown} for method {method!r}; '
+                         f'accepted: {accepted}')
+    return cls(problem, **options)
+
+
+def plan_min_torque_change(problem: MovementProblem, method: str = DEFAULT_METHOD,
+                           **options) -> TorqueChangeResult:
+    """
+    Plan the minimum torque-change movement of ``problem``.
+
+    Parameters
+    ----------
+    problem : MovementProblem
+        The movement.
+    method : {'msn', 'shooting'}
+        Solver (see the module docstring).
+    **options
+        Keyword options of the solver class (``help(METHODS[method])``).
+
+    Returns
+    -------
+    TorqueChangeResult
+        ``success`` is False, with a RuntimeWarning, when the solver did not converge.
+
+    """
+    return solver_for(problem, method, **options).solve()
+
+
+def warmup() -> float:
+    """
+    Compile or load every numba kernel by solving two small problems; return the time, s.
+
+    A no-op apart from a quick numpy solve when numba is not available.
+    """
+    t0 = time.perf_counter()
+    arms = [Arm(), Arm(gravity=(0.0, 9.81), hand_force=Spring(70.0, (0.0, 0.2)))]
+    for arm in arms:
+        problem = MovementProblem(arm=arm, duration=0.3, start=(0.05, 0.35),
+                                  goal=(-0.05, 0.4), via=(0.02, 0.39))
+        plan_min_torque_change(problem, backend='auto' if HAVE_NUMBA else 'numpy')
+    return time.perf_counter() - t0

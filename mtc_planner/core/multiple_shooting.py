@@ -1,0 +1,544 @@
+# Copyright 2026 mtc_planner developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Fast solver of the minimum torque-change problem: multiple shooting on the state-costate BVP.
+
+The two-point boundary-value problem of Uno et al. (1989) eqs. 5.4 and 5.6 is solved by
+multiple shooting with a globalised Newton method:
+
+* **Mesh.** The movement is cut into phases at the via points; each phase takes a fixed
+  number of steps of an explicit Runge-Kutta scheme (eighth-order DOP853 by default, a few
+  steps per 0.5 s) whose size scales with the phase duration, and the steps are grouped into
+  shooting segments.
+* **Unknowns** (named index helpers in :class:`Layout`): the initial costate psi(0) (3n), the
+  augmented state Y = (X, psi) at the start of every later segment (6n each) and, per via
+  point, the interior multiplier nu (2) and the passage time t_v.
+* **Residuals.** Continuity defects at the segment joins; X(t_f) - X_f (eq. 5.4); and per
+  via point the interior-point conditions of an optimal control problem with a constraint
+  p(q(t_v)) = p_via at a free time t_v (Bryson & Ho 1975, section 3.5)::
+
+      psi_theta(t_v+) = psi_theta(t_v-) + J(q)^T nu     (costate jump; X and the rest of psi
+                                                         are continuous)
+      p(q(t_v)) - p_via = 0                             (the hand passes the via point)
+      H(t_v+) - H(t_v-) = nu . (J(q) theta_dot) = 0     (Hamiltonian continuity: optimal t_v)
+
+  The last line is H = |psi_z|^2 / 2 + psi . f evaluated on both sides of the jump: only
+  psi_theta . theta_dot changes, by (J^T nu) . theta_dot.
+* **Newton step.** Segment sensitivities by forward differences, all integrated in one batch;
+  the linear system is condensed (eliminating the node states forward in time) to a system
+  in psi(0), nu and t_v only, which is the exact Newton step of the full system.
+* **Globalisation.** Backtracking line search on the merit function |R|^2 / 2 of the
+  residuals scaled per variable group; the trial point's sensitivities are integrated
+  together with it, so an accepted full step costs one batch.
+
+The initial guess is the minimum-jerk movement and its costate
+(:mod:`~mtc_planner.core.initial_guess`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import time
+import warnings
+
+import numpy as np
+
+from mtc_planner.core.hamiltonian import idx, Kernels, make_kernels, state_size
+from mtc_planner.core.initial_guess import (costate_along, reference_trajectory,
+                                            REFERENCES, via_jump_multiplier)
+from mtc_planner.core.problem import MovementProblem
+from mtc_planner.core.result import NodeTrajectory, Status, TorqueChangeResult
+from mtc_planner.core.tableaus import TABLEAUS
+
+__all__ = ['MultipleShooting', 'Layout']
+
+# Relative forward-difference step for the segment sensitivities: about sqrt(machine eps).
+_FD_STEP = 1.5e-8
+# Armijo constant of the line search and its smallest step.
+_ARMIJO = 1e-4
+_MIN_STEP = 1e-4
+# A phase may shrink by at most this factor per Newton step (keeps via times ordered).
+_MAX_PHASE_SHRINK = 0.5
+# Floors of the variable-group scales, relative to the largest scale of the same kind, so a
+# joint that does not move (e.g. theta_2 in a purely shoulder movement) is not given a
+# vanishing scale.
+_SCALE_FLOOR = 1e-3
+
+
+@dataclass(frozen=True, eq=False)
+class Layout:
+    """
+    Mesh and unknown layout of a multiple-shooting problem.
+
+    Attributes
+    ----------
+    n : int
+        Number of joints.
+    n_via : int
+        Number of via points (phases = n_via + 1).
+    phase_steps : ndarray of int, shape (n_via + 1,)
+        Integration steps per phase.
+    seg_phase, seg_steps, seg_first : ndarray of int, shape (K,)
+        Phase, number of steps and index of the first step (within its phase) of each segment.
+
+    """
+
+    n: int
+    n_via: int
+    phase_steps: np.ndarray
+    seg_phase: np.ndarray
+    seg_steps: np.ndarray
+    seg_first: np.ndarray
+
+    @classmethod
+    def build(cls, n: int, phase_steps, steps_per_segment: int) -> 'Layout':
+        """Split each phase into segments of at most ``steps_per_segment`` steps."""
+        phase, steps, first = [], [], []
+        for p, m in enumerate(phase_steps):
+            start = 0
+            while start < m:
+                k = min(steps_per_segment, m - start)
+                phase.append(p)
+                steps.append(k)
+                first.append(start)
+                start += k
+        return cls(n, len(phase_steps) - 1, np.asarray(phase_steps, dtype=int),
+                   np.array(phase), np.array(steps), np.array(first))
+
+    @property
+    def segments(self) -> int:
+        """Return the number of shooting segments K."""
+        return int(self.seg_phase.size)
+
+    # ---------------------------------------------------------------- unknown index helpers
+    def psi0(self) -> slice:
+        """Slice of psi(0) in the unknown vector."""
+        return slice(0, 3 * self.n)
+
+    def node(self, k: int) -> slice:
+        """Slice of the augmented state (without the cost) at the start of segment k >= 1."""
+        start = 3 * self.n + 6 * self.n * (k - 1)
+        return slice(start, start + 6 * self.n)
+
+    def nu(self, v: int) -> slice:
+        """Slice of the via multiplier nu_v (2)."""
+        start = 3 * self.n + 6 * self.n * (self.segments - 1) + 3 * v
+        return slice(start, start + 2)
+
+    def via_time(self, v: int) -> int:
+        """Index of the passage time t_v."""
+        return 3 * self.n + 6 * self.n * (self.segments - 1) + 3 * v + 2
+
+    @property
+    def size(self) -> int:
+        """Return the length of the unknown vector."""
+        return 3 * self.n + 6 * self.n * (self.segments - 1) + 3 * self.n_via
+
+    def via_node(self, v: int) -> int:
+        """Index of the segment that starts at via point v."""
+        return int(np.flatnonzero((self.seg_phase == v + 1) & (self.seg_first == 0))[0])
+
+
+def _jt_nu_and_hessian(arm, q, nu):
+    """Return J(q)^T nu (n,) and its symmetric derivative d(J^T nu)/dq (n, n)."""
+    length = arm.effective_params.length
+    phi = np.cumsum(q)
+    jt_nu = arm.jacobian(q).T @ nu
+    # (J^T nu)_i = sum_{k >= i} L_k e'(phi_k) . nu, so d/dtheta_j sums -L_k e(phi_k) . nu
+    # over k >= max(i, j): T^T diag(w) T with w_k = -L_k e_k . nu.
+    w = -length * (np.cos(phi) * nu[0] + np.sin(phi) * nu[1])
+    tail = np.cumsum(w[::-1])[::-1]
+    hess = tail[np.maximum.outer(np.arange(q.size), np.arange(q.size))]
+    return jt_nu, hess
+
+
+class MultipleShooting:
+    """
+    Multiple-shooting Newton solver of the minimum torque-change BVP (``method='msn'``).
+
+    Parameters
+    ----------
+    problem : MovementProblem
+        The movement.
+    integrator : {'dop853', 'rk4'}
+        Fixed-step scheme (see :mod:`~mtc_planner.core.tableaus`).
+    max_step : float
+        Largest integration step, s. The default 0.1 s gives about 1e-6 relative accuracy
+        in the costate with DOP853 on the paper's movements.
+    min_steps : int
+        Fewest integration steps per phase.
+    steps_per_segment : int or None
+        Steps per shooting segment; None picks 1 for the numpy backend (all segments then
+        advance together, one vectorised step) and 2 for numba.
+    backend : {'auto', 'numba', 'numpy'}
+        Kernel implementation (:func:`~mtc_planner.core.hamiltonian.make_kernels`).
+    reference : {'auto', 'hand', 'joint'}
+        Minimum-jerk reference of the initial guess (:mod:`~mtc_planner.core.initial_guess`).
+    tol : float
+        Convergence threshold on the largest scaled residual (residuals divided by the
+        variable-group scales of the initial guess: for joint angles, rad).
+    maxiter : int
+        Newton iteration limit.
+
+    """
+
+    method = 'msn'
+
+    def __init__(self, problem: MovementProblem, *, integrator: str = 'dop853',
+                 max_step: float = 0.1, min_steps: int = 3, steps_per_segment=None,
+                 backend: str = 'auto', reference: str = 'auto', tol: float = 1e-9,
+                 maxiter: int = 50):
+        """Validate the options and build the mesh, the kernels and the initial guess."""
+        if not isinstance(problem, MovementProblem):
+            raise ValueError(f'problem must be a MovementProblem, got {type(problem).__name__}')
+        if integrator not in TABLEAUS:
+            raise ValueError(f'integrator must be one of {sorted(TABLEAUS)}, got {integrator!r}')
+        if not (np.isfinite(max_step) and max_step > 0):
+            raise ValueError(f'max_step must be positive, got {max_step!r}')
+        for name, value in (('min_steps', min_steps), ('maxiter', maxiter)):
+            if int(value) != value or value < 1:
+                raise ValueError(f'{name} must be a positive integer, got {value!r}')
+        if steps_per_segment is not None and (int(steps_per_segment) != steps_per_segment
+                                              or steps_per_segment < 1):
+            raise ValueError(f'steps_per_segment must be a positive integer or None, got '
+                             f'{steps_per_segment!r}')
+        if not (np.isfinite(tol) and tol > 0):
+            raise ValueError(f'tol must be positive, got {tol!r}')
+        if reference not in REFERENCES:
+            raise ValueError(f'reference must be one of {REFERENCES}, got {reference!r}')
+        self.problem = problem
+        self.tableau = TABLEAUS[integrator]
+        self.kernels: Kernels = make_kernels(problem.arm, backend)
+        self.tol = float(tol)
+        self.maxiter = int(maxiter)
+        self.max_step = float(max_step)
+        self.min_steps = int(min_steps)
+        self.reference_kind = reference
+        if steps_per_segment is None:
+            steps_per_segment = 1 if self.kernels.backend == 'numpy' else 2
+        self.steps_per_segment = int(steps_per_segment)
+
+    # ================================================================ set-up
+    def _setup(self):
+        """Build reference, mesh, scales and the initial unknown vector."""
+        prob, n = self.problem, self.problem.n
+        ref = reference_trajectory(prob, self.reference_kind)
+        bounds = np.concatenate([[0.0], ref.via_times, [prob.duration]])
+        phase_steps = [max(self.min_steps, int(np.ceil(d / self.max_step - 1e-9)))
+                       for d in np.diff(bounds)]
+        lay = Layout.build(n, phase_steps, self.steps_per_segment)
+        self.layout, self.reference = lay, ref
+        times, sides = self._node_times(bounds)
+        guess = costate_along(prob, ref, self.kernels, times, sides)
+        # Variable-group scales from the guess (the joint angles' scale is 1 rad).
+        groups = [idx.theta_dot(n), idx.z(n), idx.psi_theta(n), idx.psi_theta_dot(n),
+                  idx.psi_z(n)]
+        scale = np.ones(6 * n)
+        for g in groups:
+            scale[g] = max(np.max(np.abs(guess[:, g])), 1e-12)
+        z_hold = max(np.max(np.abs(prob.x0[idx.z(n)])), np.max(np.abs(prob.xf[idx.z(n)])))
+        scale[idx.z(n)] = max(scale[idx.z(n)][0], z_hold)
+        for g in groups:
+            kind_max = scale[g][0]
+            scale[g] = np.maximum(scale[g], _SCALE_FLOOR * kind_max)
+        self.scale = scale
+        length = float(np.max(prob.arm.effective_params.length))
+        self.via_scale = np.array([length, length, scale[n] * scale[3 * n]])
+        w = np.zeros(lay.size)
+        seg_nodes = self._seg_node_rows(sides)
+        w[lay.psi0()] = guess[0, idx.psi(n)]
+        for k in range(1, lay.segments):
+            w[lay.node(k)] = guess[seg_nodes[k], idx.state_costate(n)]
+        for v in range(lay.n_via):
+            k = lay.via_node(v)
+            right = guess[seg_nodes[k]]
+            left = guess[seg_nodes[k] - 1]
+            jump = right[idx.psi_theta(n)] - left[idx.psi_theta(n)]
+            w[lay.nu(v)] = via_jump_multiplier(prob.arm, right[idx.theta(n)], jump)
+            w[lay.via_time(v)] = ref.via_times[v]
+        return w
+
+    def _node_times(self, bounds):
+        """Return the times and stencil sides of the guess rows (segment starts, via lefts)."""
+        lay = self.layout
+        times, sides = [], []
+        for k in range(lay.segments):
+            p = lay.seg_phase[k]
+            if k > 0 and lay.seg_first[k] == 0:
+                times.append(bounds[p])          # left limit of a via point
+                sides.append('backward')
+            h = (bounds[p + 1] - bounds[p]) / lay.phase_steps[p]
+            times.append(bounds[p] + lay.seg_first[k] * h)
+            sides.append('forward' if lay.seg_first[k] == 0 else 'central')
+        return np.array(times), np.array(sides)
+
+    def _seg_node_rows(self, sides):
+        """Return, per segment, the guess row holding its start state."""
+        rows, r = [], 0
+        for k in range(self.layout.segments):
+            if k > 0 and self.layout.seg_first[k] == 0:
+                r += 1
+            rows.append(r)
+            r += 1
+        return np.array(rows)
+
+    # ================================================================ evaluation
+    def _bounds(self, w):
+        """Return the phase boundary times (0, t_1..t_m, t_f), s."""
+        lay = self.layout
+        tv = [w[lay.via_time(v)] for v in range(lay.n_via)]
+        return np.concatenate([[0.0], tv, [self.problem.duration]])
+
+    def _starts(self, w):
+        """Return the segment start states (K, 6n + 1), start times (K,) and steps (K,)."""
+        lay, n = self.layout, self.problem.n
+        starts = np.zeros((lay.segments, state_size(n)))
+        starts[0, idx.x(n)] = self.problem.x0
+        starts[0, idx.psi(n)] = w[lay.psi0()]
+        for k in range(1, lay.segments):
+            starts[k, idx.state_costate(n)] = w[lay.node(k)]
+        bounds = self._bounds(w)
+        h_phase = np.diff(bounds) / lay.phase_steps
+        h = h_phase[lay.seg_phase]
+        t0 = bounds[lay.seg_phase] + lay.seg_first * h
+        return starts, t0, h
+
+    def _evaluate(self, w, jacobian: bool):
+        """Integrate all segments (and their sensitivities) at ``w``; return an eval dict."""
+        lay, n = self.layout, self.problem.n
+        m = 6 * n
+        starts, t0, h = self._starts(w)
+        K = lay.segments
+        if not jacobian:
+            y_end = self.kernels.integrate(starts, t0, h, lay.seg_steps, self.tableau)
+            return self._residuals(w, starts, y_end)
+        with_h = lay.n_via > 0
+        free = [np.arange(3 * n, m) if k == 0 else np.arange(m) for k in range(K)]
+        counts = np.array([1 + f.size + with_h for f in free])
+        seg_of_row = np.repeat(np.arange(K), counts)
+        base_row = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        y0 = starts[seg_of_row].copy()
+        hh = h[seg_of_row].copy()
+        pert_rows, pert_comp = [], []
+        for k in range(K):
+            rows = base_row[k] + 1 + np.arange(free[k].size)
+            pert_rows.append(rows)
+            pert_comp.append(free[k])
+        pert_rows = np.concatenate(pert_rows)
+        pert_comp = np.concatenate(pert_comp)
+        eps = _FD_STEP * np.maximum(np.abs(y0[pert_rows, pert_comp]), self.scale[pert_comp])
+        y0[pert_rows, pert_comp] += eps
+        if with_h:
+            h_rows = base_row + counts - 1
+            eps_h = _FD_STEP * h
+            hh[h_rows] += eps_h
+        y_end_all = self.kernels.integrate(y0, t0[seg_of_row], hh, lay.seg_steps[seg_of_row],
+                                           self.tableau)
+        y_end = y_end_all[base_row]
+        diff = (y_end_all[pert_rows, :m] - y_end_all[base_row[seg_of_row[pert_rows]], :m])
+        sens = np.zeros((K, m, m))
+        sens[seg_of_row[pert_rows], :, pert_comp] = diff / eps[:, None]
+        ev = self._residuals(w, starts, y_end)
+        ev['sens'] = sens
+        if with_h:
+            ev['sens_h'] = (y_end_all[h_rows, :m] - y_end[:, :m]) / eps_h[:, None]
+        return ev
+
+    def _residuals(self, w, starts, y_end):
+        """Return the residual parts and the merit at ``w`` given the segment end states."""
+        lay, n, arm = self.layout, self.problem.n, self.problem.arm
+        m = 6 * n
+        K = lay.segments
+        defects = y_end[:K - 1, :m] - starts[1:, :m]
+        jumps = {}
+        for v in range(lay.n_via):
+            k = lay.via_node(v)
+            nu = w[lay.nu(v)]
+            jt_nu, hess = _jt_nu_and_hessian(arm, y_end[k - 1, idx.theta(n)], nu)
+            defects[k - 1, idx.psi_theta(n)] += jt_nu
+            jumps[v] = hess
+        terminal = y_end[K - 1, idx.x(n)] - self.problem.xf
+        via_rows = np.zeros((lay.n_via, 3))
+        for v in range(lay.n_via):
+            node = starts[lay.via_node(v)]
+            q, qd = node[idx.theta(n)], node[idx.theta_dot(n)]
+            via_rows[v, :2] = arm.forward_kinematics(q) - self.problem.via[v]
+            via_rows[v, 2] = w[lay.nu(v)] @ (arm.jacobian(q) @ qd)
+        scaled = np.concatenate([(defects / self.scale).ravel(),
+                                 terminal / self.scale[:3 * n],
+                                 (via_rows / self.via_scale).ravel()])
+        finite = bool(np.all(np.isfinite(scaled)))
+        return {'starts': starts, 'y_end': y_end, 'defects': defects, 'terminal': terminal,
+                'via_rows': via_rows, 'jump_hess': jumps,
+                'merit': 0.5 * float(scaled @ scaled) if finite else np.inf,
+                'max_res': float(np.max(np.abs(scaled))) if finite else np.inf}
+
+    # ================================================================ Newton step
+    def _newton_step(self, w, ev):
+        """Return the condensed Newton step for the unknowns, or None if singular."""
+        lay, n, arm = self.layout, self.problem.n, self.problem.arm
+        m = 6 * n
+        K, P = lay.segments, lay.n_via
+        nz = 3 * n + 3 * P
+        sens = ev['sens']
+        # d h_phase / d t_v as rows over z = (dpsi0, dnu_1, dt_1, ...).
+        dh = np.zeros((P + 1, nz))
+        for v in range(P):
+            col = 3 * n + 3 * v + 2
+            dh[v, col] += 1.0 / lay.phase_steps[v]
+            dh[v + 1, col] -= 1.0 / lay.phase_steps[v + 1]
+        a_mat = np.zeros((m, nz))
+        a_mat[idx.psi(n), :3 * n] = np.eye(3 * n)
+        b_vec = np.zeros(m)
+        node_maps = [(a_mat, b_vec)]
+        via_of_node = {lay.via_node(v): v for v in range(P)}
+        for k in range(K):
+            a_end = sens[k] @ a_mat
+            b_end = sens[k] @ b_vec
+            if P:
+                a_end += np.outer(ev['sens_h'][k], dh[lay.seg_phase[k]])
+            if k == K - 1:
+                break
+            if k + 1 in via_of_node:
+                v = via_of_node[k + 1]
+                hess = ev['jump_hess'][v]
+                q_end = ev['y_end'][k, idx.theta(n)]
+                a_end[idx.psi_theta(n)] += hess @ a_end[idx.theta(n)]
+                b_end[idx.psi_theta(n)] += hess @ b_end[idx.theta(n)]
+                a_end[idx.psi_theta(n), 3 * n + 3 * v:3 * n + 3 * v + 2] += arm.jacobian(q_end).T
+            a_mat, b_vec = a_end, b_end + ev['defects'][k]
+            node_maps.append((a_mat, b_vec))
+        rows = [a_end[idx.x(n)]]
+        rhs = [-(ev['terminal'] + b_end[idx.x(n)])]
+        for v in range(P):
+            k = lay.via_node(v)
+            a_k, b_k = node_maps[k]
+            node = ev['starts'][k]
+            q, qd = node[idx.theta(n)], node[idx.theta_dot(n)]
+            nu = w[lay.nu(v)]
+            jac = arm.jacobian(q)
+            jt_nu, hess = _jt_nu_and_hessian(arm, q, nu)
+            rows.append(jac @ a_k[idx.theta(n)])
+            rhs.append(-(ev['via_rows'][v, :2] + jac @ b_k[idx.theta(n)]))
+            h_row = (hess @ qd) @ a_k[idx.theta(n)] + jt_nu @ a_k[idx.theta_dot(n)]
+            h_row[3 * n + 3 * v:3 * n + 3 * v + 2] += jac @ qd
+            rows.append(h_row[None, :])
+            rhs.append(np.array([-(ev['via_rows'][v, 2] + (hess @ qd) @ b_k[idx.theta(n)]
+                                   + jt_nu @ b_k[idx.theta_dot(n)])]))
+        mat = np.vstack(rows)
+        try:
+            zsol = np.linalg.solve(mat, np.concatenate(rhs))
+        except np.linalg.LinAlgError:
+            return None
+        step = np.zeros(lay.size)
+        step[lay.psi0()] = zsol[:3 * n]
+        for k in range(1, K):
+            a_k, b_k = node_maps[k]
+            step[lay.node(k)] = a_k @ zsol + b_k
+        for v in range(P):
+            step[lay.nu(v)] = zsol[3 * n + 3 * v:3 * n + 3 * v + 2]
+            step[lay.via_time(v)] = zsol[3 * n + 3 * v + 2]
+        return step
+
+    def _max_alpha(self, w, step):
+        """Return the largest step fraction keeping every phase above half its duration."""
+        if not self.layout.n_via:
+            return 1.0
+        dur = np.diff(self._bounds(w))
+        ddur = np.diff(np.concatenate([[0.0], [step[self.layout.via_time(v)]
+                                               for v in range(self.layout.n_via)], [0.0]]))
+        shrink = ddur < 0
+        if not np.any(shrink):
+            return 1.0
+        return float(min(1.0, np.min(_MAX_PHASE_SHRINK * dur[shrink] / -ddur[shrink])))
+
+    # ================================================================ solve
+    def solve(self) -> TorqueChangeResult:
+        """Run the solver and return a :class:`~mtc_planner.core.result.TorqueChangeResult`."""
+        t_start = time.perf_counter()
+        self.kernels.nrhs = 0
+        w = self._setup()
+        ev = self._evaluate(w, jacobian=True)
+        status, nit = Status.MAXITER, 0
+        message = ''
+        history = [{'max_residual': ev['max_res'], 'step': 0.0}]
+        if not np.isfinite(ev['merit']):
+            status, message = Status.DIVERGED, 'the initial guess gives non-finite residuals'
+        while status == Status.MAXITER and ev['max_res'] > self.tol:
+            if nit >= self.maxiter:
+                message = f'iteration limit {self.maxiter} reached'
+                break
+            nit += 1
+            step = self._newton_step(w, ev)
+            if step is None:
+                status, message = Status.SINGULAR, 'singular Newton system'
+                break
+            alpha = self._max_alpha(w, step)
+            # Close to the solution the full step is accepted and is the last one: skip the
+            # sensitivities of the trial point.
+            near = ev['max_res'] < 1e3 * np.sqrt(self.tol)
+            while True:
+                trial = w + alpha * step
+                ev_t = self._evaluate(trial, jacobian=not near and alpha == 1.0)
+                if ev_t['merit'] <= (1.0 - 2.0 * _ARMIJO * alpha) * ev['merit']:
+                    break
+                if alpha <= _MIN_STEP:
+                    ev_t = None
+                    break
+                alpha *= 0.5
+            if ev_t is None:
+                status, message = Status.LINE_SEARCH, 'line search found no decrease'
+                break
+            w = trial
+            ev = ev_t if 'sens' in ev_t or ev_t['max_res'] <= self.tol else \
+                self._evaluate(w, jacobian=True)
+            history.append({'max_residual': ev['max_res'], 'step': alpha})
+        if ev['max_res'] <= self.tol and np.isfinite(ev['merit']):
+            status = Status.CONVERGED
+            message = (f'converged: largest scaled residual {ev["max_res"]:.2e} <= '
+                       f'tol {self.tol:.1e}')
+        nodes = self._nodes(w, ev)
+        solve_time = time.perf_counter() - t_start
+        result = TorqueChangeResult.from_nodes(
+            self.problem, nodes, method=self.method, status=status, message=message,
+            nit=nit, nfev=self.kernels.nrhs, solve_time=solve_time, history=history,
+            backend=self.kernels.backend)
+        if status != Status.CONVERGED:
+            warnings.warn(f'msn: {message}', RuntimeWarning, stacklevel=2)
+        return result
+
+    def _nodes(self, w, ev) -> NodeTrajectory:
+        """Return every integration step's state at the solution, phase by phase."""
+        lay, n = self.layout, self.problem.n
+        starts, t0, h = self._starts(w)
+        if np.all(lay.seg_steps == 1):
+            traj = np.stack([starts, ev['y_end']], axis=1)
+        else:
+            _, traj = self.kernels.integrate(starts, t0, h, lay.seg_steps, self.tableau,
+                                             record=True)
+        phases_t, phases_y = [], []
+        for p in range(lay.n_via + 1):
+            segs = np.flatnonzero(lay.seg_phase == p)
+            ys, ts = [], []
+            for j, k in enumerate(segs):
+                steps = lay.seg_steps[k]
+                rows = traj[k, :steps + 1] if j == len(segs) - 1 else traj[k, :steps]
+                ys.append(rows)
+                ts.append(t0[k] + h[k] * np.arange(rows.shape[0]))
+            phases_y.append(np.concatenate(ys))
+            phases_t.append(np.concatenate(ts))
+        # Accumulate the cost over the phase (each segment integrated it from zero).
+        total = 0.0
+        for p, y in enumerate(phases_y):
+            segs = np.flatnonzero(lay.seg_phase == p)
+            cum = np.zeros(y.shape[0])
+            r = 0
+            for k in segs:
+                steps = lay.seg_steps[k]
+                seg_cost = traj[k, :steps + 1, idx.cost(n)]
+                cum[r:r + steps + 1] = total + seg_cost[:min(steps + 1, y.shape[0] - r)]
+                total += seg_cost[steps]
+                r += steps
+            y[:, idx.cost(n)] = cum
+        return NodeTrajectory.from_phases(self.kernels, phases_t, phases_y,
+                                          self._bounds(w)[1:-1])

@@ -1,0 +1,251 @@
+# Copyright 2026 mtc_planner developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+A planning problem: which movement to plan, on which arm, in which environment.
+
+One :class:`MovementProblem` feeds both models (:func:`mtc_planner.core.planner.plan`). For
+the minimum torque-change model (Uno, Kawato & Suzuki 1989, section 5) it fixes the boundary
+conditions of eq. 5.4: the arm is at rest at both ends (zero velocity and acceleration), so the
+torque there is the static holding torque z = g(q) - J^T F(p, 0, t) (zero in a free horizontal
+plane; gravity and spring torque otherwise), and X_0 = (q_0, 0, z_0), X_f = (q_f, 0, z_f).
+Gravity, payload and hand force belong to the :class:`~mtc_planner.core.arm.Arm`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+from mtc_planner.core.arm import Arm
+
+__all__ = ['MovementProblem', 'DEFAULT_DT', 'ELBOWS']
+
+# Default sampling period of planned trajectories, s (1 kHz, the project's control rate).
+DEFAULT_DT = 1e-3
+ELBOWS = ('positive', 'negative')
+# Via points closer than this to an end point or to the next via point make the passage
+# time degenerate (m).
+_COINCIDENT_TOL = 1e-6
+
+
+def _finite(name: str, value, shape) -> np.ndarray:
+    """Return ``value`` as a finite float array of ``shape``, or raise naming ``name``."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f'{name} must be numeric, got {value!r}') from None
+    if arr.shape != shape:
+        raise ValueError(f'{name} must have shape {shape}, got {arr.shape}')
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f'{name} must be finite, got {arr.tolist()}')
+    arr.setflags(write=False)
+    return arr
+
+
+def _positive(name: str, value) -> float:
+    """Return ``value`` as a positive finite float, or raise naming ``name``."""
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f'{name} must be a positive number, got {value!r}') from None
+    if not (np.isfinite(out) and out > 0.0):
+        raise ValueError(f'{name} must be positive and finite, got {value!r}')
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class MovementProblem:
+    """
+    A movement from rest to rest, optionally through via points.
+
+    Give each end either as a hand position (two-link arms, solved by inverse kinematics with
+    the ``elbow`` branch) or as joint angles.
+
+    Parameters
+    ----------
+    arm : Arm
+        Arm model with its environment (gravity, payload, hand force).
+    duration : float
+        Movement time t_f, s (> 0).
+    start, goal : array_like, shape (2,), optional
+        Hand positions at t = 0 and t = t_f, m (shoulder at the origin).
+    start_joints, goal_joints : array_like, shape (n,), optional
+        Joint angles at the ends, rad (instead of ``start`` / ``goal``).
+    via : array_like, shape (m, 2) or (2,), optional
+        Hand via points, m, passed in order at free (optimal) passage times.
+    elbow : {'positive', 'negative'}
+        Inverse-kinematics branch for hand positions: 'positive' is 0 < theta_2 < pi.
+    dt : float
+        Sampling period of the planned trajectory, s (default 1 ms).
+
+    Raises
+    ------
+    ValueError
+        Naming the field: a missing or doubly given end, wrong shapes, NaN or infinite
+        values, an unreachable hand position, a non-positive duration or dt, ``dt`` larger
+        than the duration, an unknown elbow, or a via point coinciding with an end point or
+        with the next via point.
+
+    """
+
+    arm: Arm
+    duration: float
+    start: Optional[np.ndarray] = None
+    goal: Optional[np.ndarray] = None
+    start_joints: Optional[np.ndarray] = None
+    goal_joints: Optional[np.ndarray] = None
+    via: Optional[np.ndarray] = None
+    elbow: str = 'positive'
+    dt: float = DEFAULT_DT
+    _derived: dict = field(default_factory=dict, init=False, repr=False)
+
+    def __post_init__(self):
+        """Validate every field and derive the joint-space boundary conditions."""
+        if not isinstance(self.arm, Arm):
+            raise ValueError(f'arm must be an Arm, got {type(self.arm).__name__}')
+        n = self.arm.n
+        set_ = object.__setattr__
+        set_(self, 'duration', _positive('duration', self.duration))
+        set_(self, 'dt', _positive('dt', self.dt))
+        if self.dt > self.duration:
+            raise ValueError(f'dt ({self.dt} s) must not exceed duration ({self.duration} s)')
+        if self.elbow not in ELBOWS:
+            raise ValueError(f'elbow must be one of {ELBOWS}, got {self.elbow!r}')
+        joints = {}
+        for end in ('start', 'goal'):
+            hand, q = getattr(self, end), getattr(self, end + '_joints')
+            if (hand is None) == (q is None):
+                raise ValueError(f'give exactly one of {end} (hand position, m) and '
+                                 f'{end}_joints (rad)')
+            if hand is not None:
+                hand = _finite(end, hand, (2,))
+                if n != 2:
+                    raise ValueError(f'{end}: a hand position needs a two-link arm (this arm '
+                                     f'has n={n}); give {end}_joints instead')
+                try:
+                    q = self.arm.inverse_kinematics(hand, elbow=self.elbow)
+                except ValueError as exc:
+                    raise ValueError(f'{end} {hand.tolist()} m: {exc}') from None
+                set_(self, end, hand)
+            else:
+                q = _finite(end + '_joints', q, (n,))
+                set_(self, end + '_joints', q)
+                set_(self, end, None)
+            q = np.array(q, dtype=float)
+            q.setflags(write=False)
+            joints[end] = q
+        # A start at theta_1 near +pi and a goal near -pi are the same direction: unwrap the
+        # goal so the arm does not swing the long way round.
+        if self.start_joints is None and self.goal_joints is None:
+            q0, qf = joints['start'], joints['goal'].copy()
+            qf[0] = q0[0] + np.angle(np.exp(1j * (qf[0] - q0[0])))
+            qf.setflags(write=False)
+            joints['goal'] = qf
+        if self.via is None:
+            via = np.zeros((0, 2))
+        else:
+            try:
+                via = np.array(self.via, dtype=float)
+            except (TypeError, ValueError):
+                raise ValueError(f'via must be numeric, got {self.via!r}') from None
+            if via.ndim == 1:
+                via = via[None, :]
+            if via.ndim != 2 or via.shape[1] != 2 or via.shape[0] == 0:
+                raise ValueError('via must have shape (m, 2) or (2,) with m >= 1, got '
+                                 f'{np.shape(self.via)}')
+            if not np.all(np.isfinite(via)):
+                raise ValueError(f'via must be finite, got {via.tolist()}')
+        via = np.array(via)
+        via.setflags(write=False)
+        set_(self, 'via', via)
+        hand0 = self.arm.forward_kinematics(joints['start'])
+        handf = self.arm.forward_kinematics(joints['goal'])
+        rmin, rmax = _reach(self.arm)
+        for k, v in enumerate(via):
+            r = float(np.hypot(*v))
+            if r > rmax or r < rmin:
+                raise ValueError(f'via[{k}] {v.tolist()} m is unreachable: hand distance '
+                                 f'{r:.6g} m from the shoulder is outside '
+                                 f'[{rmin:.6g}, {rmax:.6g}] m')
+            for name, end in (('start', hand0), ('goal', handf)):
+                if np.linalg.norm(v - end) <= _COINCIDENT_TOL:
+                    raise ValueError(f'via[{k}] coincides with the {name} point '
+                                     f'{end.tolist()}; its passage time is degenerate')
+            if k + 1 < len(via) and np.linalg.norm(v - via[k + 1]) <= _COINCIDENT_TOL:
+                raise ValueError(f'via[{k}] and via[{k + 1}] coincide; their passage times '
+                                 'are degenerate')
+        z0 = self.arm.holding_torque(joints['start'], 0.0)
+        zf = self.arm.holding_torque(joints['goal'], self.duration)
+        zeros = np.zeros(n)
+        derived = {'q0': joints['start'], 'qf': joints['goal'], 'hand0': hand0,
+                   'handf': handf, 'x0': np.concatenate([joints['start'], zeros, z0]),
+                   'xf': np.concatenate([joints['goal'], zeros, zf])}
+        for value in derived.values():
+            value.setflags(write=False)
+        self._derived.update(derived)
+
+    # ------------------------------------------------------------------ derived quantities
+    @property
+    def n(self) -> int:
+        """Return the number of joints."""
+        return self.arm.n
+
+    @property
+    def q0(self) -> np.ndarray:
+        """Return the start joint angles, rad, shape (n,)."""
+        return self._derived['q0']
+
+    @property
+    def qf(self) -> np.ndarray:
+        """Return the goal joint angles, rad, shape (n,) (theta_1 unwrapped to the start's)."""
+        return self._derived['qf']
+
+    @property
+    def hand_start(self) -> np.ndarray:
+        """Return the start hand position, m, shape (2,)."""
+        return self._derived['hand0']
+
+    @property
+    def hand_goal(self) -> np.ndarray:
+        """Return the goal hand position, m, shape (2,)."""
+        return self._derived['handf']
+
+    @property
+    def x0(self) -> np.ndarray:
+        """Return the initial state X_0 = (q_0, 0, z_0) of eq. 5.4, shape (3n,)."""
+        return self._derived['x0']
+
+    @property
+    def xf(self) -> np.ndarray:
+        """Return the final state X_f = (q_f, 0, z_f) of eq. 5.4, shape (3n,)."""
+        return self._derived['xf']
+
+    @property
+    def n_via(self) -> int:
+        """Return the number of via points."""
+        return int(self.via.shape[0])
+
+    def sample_times(self) -> np.ndarray:
+        """
+        Return the output sample times, s, shape (N,).
+
+        t_i = i dt while i dt < t_f, plus a last sample at exactly t_f (the last interval is
+        shorter when t_f is not a multiple of dt).
+        """
+        T, dt = self.duration, self.dt
+        count = int(np.floor(T / dt * (1.0 + 1e-12))) + 1
+        t = np.arange(count) * dt
+        if T - t[-1] > 1e-9 * dt:
+            t = np.append(t, T)
+        else:
+            t[-1] = T
+        return t
+
+
+def _reach(arm: Arm) -> tuple[float, float]:
+    """Return the hand's reachable distance range from the shoulder, m, for any n."""
+    length = arm.effective_params.length
+    longest = float(length.max())
+    return max(0.0, 2.0 * longest - float(length.sum())), float(length.sum())

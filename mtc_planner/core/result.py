@@ -1,0 +1,285 @@
+# Copyright 2026 mtc_planner developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Results of the torque-change solvers: the solution's integration nodes and the sampled plan.
+
+A solver ends with the state-costate trajectory at its integration steps
+(:class:`NodeTrajectory`); :meth:`TorqueChangeResult.from_nodes` samples it at the problem's
+period (1 ms by default) by septic Hermite interpolation: the joint angles from
+(theta, theta_dot, theta_ddot, d3theta/dt3) at the nodes and the torque from (z, dz/dt = psi_z,
+d2z/dt2 = -lambda, d3z/dt3); all but the third derivatives are exact values of eq. 5.6, the
+third derivatives are central differences of the field along the flow. The interpolation
+error is of eighth order in the step, below the integration error of the solvers' steps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import enum
+import time
+
+import numpy as np
+from scipy.optimize import OptimizeResult
+
+from mtc_planner.core.hamiltonian import idx, Kernels
+from mtc_planner.core.metrics import jerk_cost
+from mtc_planner.core.problem import MovementProblem
+
+__all__ = ['Status', 'NodeTrajectory', 'TorqueChangeResult', 'hermite']
+
+
+# Step of the central difference along the flow, relative to the movement time.
+_FLOW_STEP = 6e-6
+
+
+class Status(enum.IntEnum):
+    """Outcome of a torque-change solve (``TorqueChangeResult.status``)."""
+
+    CONVERGED = 0
+    MAXITER = 1
+    LINE_SEARCH = 2
+    SINGULAR = 3
+    DIVERGED = 4
+
+
+def _hermite_matrix(k: int) -> np.ndarray:
+    """
+    Return W (2k, 2k) such that p(s) = s^[0..2k-1] @ W @ data is the Hermite interpolant.
+
+    ``data`` is (y0, h y0', ..., h^(k-1) y0^(k-1), y1, h y1', ...): values and normalised
+    derivatives up to order k - 1 at s = 0 and s = 1.
+    """
+    deg = 2 * k
+    v = np.zeros((deg, deg))
+    fact = [float(np.prod(np.arange(1, r + 1))) for r in range(deg)]
+    for r in range(k):
+        v[r, r] = fact[r]
+        for j in range(r, deg):
+            v[k + r, j] = fact[j] / fact[j - r]
+    return np.linalg.inv(v)
+
+
+# Septic (k = 4) for joint angles and torques, quintic (k = 3) for the costate.
+_HERMITE = {k: _hermite_matrix(k) for k in (3, 4)}
+
+
+def hermite(s, h, ends0, ends1):
+    """
+    Evaluate a Hermite interpolant and its first two time derivatives.
+
+    Parameters
+    ----------
+    s : ndarray, shape (N,)
+        Position in the interval, 0..1.
+    h : ndarray, shape (N,)
+        Interval length, s.
+    ends0, ends1 : sequence of k ndarrays, shape (N, d)
+        Value and time derivatives up to order k - 1 (k = 3 or 4) at the interval's ends.
+
+    Returns
+    -------
+    value, first, second : ndarray, shape (N, d)
+
+    """
+    k = len(ends0)
+    w = _HERMITE[k]
+    deg = 2 * k
+    j = np.arange(deg)
+    powers = s[:, None] ** j
+    d1 = np.zeros_like(powers)
+    d1[:, 1:] = powers[:, :-1] * j[1:]
+    d2 = np.zeros_like(powers)
+    d2[:, 2:] = powers[:, :-2] * (j[2:] * (j[2:] - 1))
+    hc = h[:, None]
+    scaled = ([e * hc ** r for r, e in enumerate(ends0)]
+              + [e * hc ** r for r, e in enumerate(ends1)])
+    data = np.stack(scaled, axis=1)                      # (N, 2k, d)
+    basis = np.stack([powers @ w, d1 @ w, d2 @ w], axis=1)   # (N, 3, 2k)
+    out = np.einsum('nbk,nkd->nbd', basis, data)
+    return out[:, 0], out[:, 1] / hc, out[:, 2] / (hc * hc)
+
+
+@dataclass(frozen=True, eq=False)
+class NodeTrajectory:
+    """
+    The augmented state at a solver's integration steps.
+
+    Attributes
+    ----------
+    t : ndarray, shape (M,)
+        Node times, s, non-decreasing; a via time appears twice (left and right limits,
+        which differ in psi_theta only).
+    y : ndarray, shape (M, 6n + 1)
+        Augmented states (see :mod:`~mtc_planner.core.hamiltonian`), the last column the
+        cost accumulated since t = 0.
+    dy, ddy : ndarray, shape (M, 6n + 1)
+        First time derivatives from eq. 5.6, and second ones by a central difference of the
+        field along the flow, d(dY/dt)/dt = [F(Y + e dY) - F(Y - e dY)] / 2e.
+    via_times : ndarray, shape (m,)
+        Passage times of the via points, s.
+
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    dy: np.ndarray
+    ddy: np.ndarray
+    via_times: np.ndarray
+
+    @classmethod
+    def from_phases(cls, kernels: Kernels, phase_t, phase_y, via_times) -> 'NodeTrajectory':
+        """Concatenate per-phase nodes and evaluate their derivatives with ``kernels``."""
+        t = np.concatenate(phase_t)
+        y = np.concatenate(phase_y)
+        m = t.size
+        # About cbrt(machine eps) times the movement time: balances truncation and round-off.
+        e = _FLOW_STEP * (t[-1] - t[0])
+        both = kernels.rhs(np.concatenate([t, t + e, t - e]), np.concatenate([y, y, y]))
+        dy = both[:m]
+        both = kernels.rhs(np.concatenate([t + e, t - e]),
+                           np.concatenate([y + e * dy, y - e * dy]))
+        ddy = (both[:m] - both[m:]) / (2.0 * e)
+        return cls(t=t, y=y, dy=dy, ddy=ddy, via_times=np.asarray(via_times, dtype=float))
+
+    @property
+    def n(self) -> int:
+        """Return the number of joints."""
+        return (self.y.shape[1] - 1) // 6
+
+    @property
+    def cost(self) -> float:
+        """Return C_T of the whole movement (eq. 5.5), N^2 m^2 / s."""
+        return float(self.y[-1, idx.cost(self.n)])
+
+    def sample(self, t):
+        """
+        Interpolate the nodes at times ``t``.
+
+        Parameters
+        ----------
+        t : array_like, shape (N,)
+            Times in [t_0, t_f], s.
+
+        Returns
+        -------
+        dict
+            ``q``, ``qd``, ``qdd`` (N, n) rad, rad/s, rad/s^2 and ``z``, ``zd`` (N, n) N m,
+            N m/s from septic Hermite interpolation (values and three time derivatives at the
+            nodes); ``psi`` (N, 3n) costate (quintic; at a via time its right limit).
+
+        """
+        t = np.asarray(t, dtype=float)
+        n = self.n
+        i = np.clip(np.searchsorted(self.t, t, side='right') - 1, 0, self.t.size - 2)
+        # A sample at a via time lies on the zero-length interval between the two limits:
+        # move it to the next (proper) interval.
+        i = np.where(self.t[i + 1] > self.t[i], i, np.minimum(i + 1, self.t.size - 2))
+        h = self.t[i + 1] - self.t[i]
+        s = (t - self.t[i]) / h
+        # Columns of (theta, z), their first, second and third derivatives in (y, dy, ddy).
+        th, w, z, pz = idx.theta(n), idx.theta_dot(n), idx.z(n), idx.psi_z(n)
+        cols = np.r_[np.arange(th.start, th.stop), np.arange(z.start, z.stop)]
+        cols2 = np.r_[np.arange(w.start, w.stop), np.arange(pz.start, pz.stop)]
+
+        def ends(r):
+            return [self.y[r][:, cols], self.dy[r][:, cols], self.dy[r][:, cols2],
+                    self.ddy[r][:, cols2]]
+
+        val, first, second = hermite(s, h, ends(i), ends(i + 1))
+        ps = idx.psi(n)
+        psi, _, _ = hermite(s, h, [self.y[i][:, ps], self.dy[i][:, ps], self.ddy[i][:, ps]],
+                            [self.y[i + 1][:, ps], self.dy[i + 1][:, ps],
+                             self.ddy[i + 1][:, ps]])
+        return {'q': val[:, :n], 'qd': first[:, :n], 'qdd': second[:, :n], 'z': val[:, n:],
+                'zd': first[:, n:], 'psi': psi}
+
+
+class TorqueChangeResult(OptimizeResult):
+    """
+    A planned minimum torque-change movement (a :class:`scipy.optimize.OptimizeResult`).
+
+    Sampled arrays have time on axis 0 (N samples, the problem's period).
+
+    Attributes
+    ----------
+    model : str
+        'min-torque-change'.
+    method : str
+        Solver ('msn' or 'shooting').
+    backend : str
+        Kernel backend that ran ('numba' or 'numpy').
+    t : ndarray, shape (N,)
+        Sample times, s.
+    joint_positions, joint_velocities, joint_accelerations : ndarray, shape (N, n)
+        rad, rad/s, rad/s^2.
+    torques : ndarray, shape (N, n)
+        Actuator torques z, N m.
+    torque_rates : ndarray, shape (N, n)
+        dz/dt = u = psi_z, N m/s.
+    costate : ndarray, shape (N, 3n)
+        psi (paper's sign convention, u = psi_z).
+    hand, hand_velocity : ndarray, shape (N, 2)
+        Hand position (m) and velocity (m/s).
+    cost_torque_change : float
+        C_T (eq. 2.3) integrated by the solver's scheme, N^2 m^2 / s.
+    cost_jerk : float
+        C_J (eq. 2.1) of the sampled hand acceleration
+        (:func:`~mtc_planner.core.metrics.jerk_cost`), m^2 / s^5.
+    via_times : ndarray, shape (m,)
+        Optimal passage times of the via points, s.
+    success, converged : bool
+        Whether the solver converged (the two are the same).
+    status : Status
+        Outcome code.
+    message : str
+        Description of the outcome.
+    nit : int
+        Iterations.
+    nfev : int
+        Evaluations of the state-costate right-hand side (per state, per stage).
+    solve_time : float
+        Wall time of the solve including sampling, s.
+    history : list of dict
+        Per-iteration record (solver-specific keys, see the solver).
+    nodes : NodeTrajectory
+        The solution at the integration steps.
+    problem : MovementProblem
+        The problem solved.
+
+    """
+
+    @classmethod
+    def from_nodes(cls, problem: MovementProblem, nodes: NodeTrajectory, *, method: str,
+                   status: Status, message: str, nit: int, nfev: int, solve_time: float,
+                   history, backend: str) -> 'TorqueChangeResult':
+        """
+        Sample ``nodes`` at the problem's period and assemble the result.
+
+        ``solve_time`` is the solver's time so far; the sampling time is added to it.
+        """
+        t_samp = time.perf_counter()
+        arm = problem.arm
+        t = problem.sample_times()
+        smp = nodes.sample(t)
+        q, qd, qdd = smp['q'], smp['qd'], smp['qdd']
+        status = Status(status)
+        if np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(qdd)):
+            hand = arm.forward_kinematics(q)
+            hand_vel = arm.hand_velocity(q, qd)
+            c_j = jerk_cost(t, acceleration=arm.hand_acceleration(q, qd, qdd))
+        else:
+            # A diverged iterate: keep its numbers, do not feed NaN to the arm's checks.
+            hand = hand_vel = np.full((t.size, 2), np.nan)
+            c_j = np.nan
+            if status == Status.CONVERGED:
+                status = Status.DIVERGED
+        converged = status == Status.CONVERGED
+        solve_time = float(solve_time) + (time.perf_counter() - t_samp)
+        return cls(model='min-torque-change', method=method, backend=backend, t=t,
+                   joint_positions=q, joint_velocities=qd, joint_accelerations=qdd,
+                   torques=smp['z'], torque_rates=smp['zd'], costate=smp['psi'], hand=hand,
+                   hand_velocity=hand_vel, cost_torque_change=nodes.cost,
+                   cost_jerk=c_j, via_times=nodes.via_times.copy(),
+                   success=converged, converged=converged, status=status, message=message,
+                   nit=int(nit), nfev=int(nfev), solve_time=solve_time, history=history,
+                   nodes=nodes, problem=problem)
