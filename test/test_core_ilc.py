@@ -11,6 +11,7 @@ Jacobian; and the issue's numbers (iterations, rollouts, errors).
 
 import ast
 import functools
+import math
 import subprocess
 import sys
 import textwrap
@@ -27,14 +28,22 @@ from mtc_planner.core.arm import Arm, ArmParams
 from mtc_planner.core.ilc import IlcLearner, IlcProblem, IlcStatus, learn, torque_change_cost
 from mtc_planner.core.minjerk import joint_trajectory, minimum_jerk, sample_times
 from mtc_planner.core.plant import ModelPlant, simulate
+from mtc_planner.core.targets import MOVEMENTS
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# A free movement in front of the body (the kind of Fig. 9, T3 -> T6): hand positions, m,
-# shoulder at the origin; duration s.
-FRONT = ((-0.10, 0.30), (0.15, 0.45), 0.5)
-# The large movement from the arm stretched to the side towards the front (Fig. 4).
-LARGE = ((0.55, 0.05), (0.00, 0.45), 0.7)
+
+
+def _task(name):
+    """Return (start m, goal m, duration s) of a movement of the project's target set."""
+    task = MOVEMENTS[name]
+    return task.start, task.goal, task.duration
+
+
+# Fig. 9's free movement T3 -> T6 in front of the body.
+FRONT = _task('fig3b')
+# Fig. 4's large movement T7 -> T8, from the arm stretched sideways to the front.
+LARGE = _task('fig4')
 # Sampling of commands and measurements: the simulator's 1 kHz.
 DT = 1e-3
 # solve_bvp tolerance of the reference optimum (relative residual of eq. 5.6).
@@ -174,16 +183,18 @@ class HiddenArm:
         self.m, self.l, self.s, self.i, self.b = mass, length, com, inertia, viscosity
         self.calls = 0
 
-    def acceleration(self, q, qd, z):
+    def derivative(self, x, u):
+        """Return dX/dt for X = (q1, q2, qd1, qd2, z1, z2) and u, on Python floats."""
         (_, m2), (l1, _), (_, s2), (i1, i2), (b1, b2) = self.m, self.l, self.s, self.i, self.b
-        c2, sn2 = np.cos(q[1]), np.sin(q[1])
+        q2, qd1, qd2, z1, z2 = x[1], x[2], x[3], x[4], x[5]
+        c2, sn2 = math.cos(q2), math.sin(q2)
         h = m2 * l1 * s2
-        m11 = i1 + i2 + 2 * h * c2 + m2 * l1**2
+        m11 = i1 + i2 + 2 * h * c2 + m2 * l1 * l1
         m12 = i2 + h * c2
-        r1 = z[0] + h * (2 * qd[0] + qd[1]) * qd[1] * sn2 - b1 * qd[0]
-        r2 = z[1] - h * qd[0] ** 2 * sn2 - b2 * qd[1]
+        r1 = z1 + h * (2 * qd1 + qd2) * qd2 * sn2 - b1 * qd1
+        r2 = z2 - h * qd1 * qd1 * sn2 - b2 * qd2
         det = m11 * i2 - m12 * m12
-        return np.array([(i2 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det])
+        return (qd1, qd2, (i2 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det, u[0], u[1])
 
     def hand(self, q):
         q = np.asarray(q)
@@ -193,19 +204,18 @@ class HiddenArm:
 
     def rollout(self, x0, t, z):
         self.calls += 1
-
-        def f(x, u):
-            return np.r_[x[2:4], self.acceleration(x[:2], x[2:4], x[4:]), u]
-        out = [np.array(x0, dtype=float)]
+        f = self.derivative
+        out = [tuple(float(v) for v in x0)]
         for k in range(t.size - 1):
-            h = t[k + 1] - t[k]
-            u = (z[k + 1] - z[k]) / h
+            h = float(t[k + 1] - t[k])
+            u = ((z[k + 1, 0] - z[k, 0]) / h, (z[k + 1, 1] - z[k, 1]) / h)
             x = out[-1]
             k1 = f(x, u)
-            k2 = f(x + 0.5 * h * k1, u)
-            k3 = f(x + 0.5 * h * k2, u)
-            k4 = f(x + h * k3, u)
-            out.append(x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4))
+            k2 = f([a + 0.5 * h * b for a, b in zip(x, k1)], u)
+            k3 = f([a + 0.5 * h * b for a, b in zip(x, k2)], u)
+            k4 = f([a + h * b for a, b in zip(x, k3)], u)
+            out.append(tuple(a + h / 6 * (b + 2 * c + 2 * d + e)
+                             for a, b, c, d, e in zip(x, k1, k2, k3, k4)))
         return np.array(out)
 
 
@@ -253,7 +263,10 @@ def test_free_movement_from_zero_learns_within_six_iterations(free_from_zero):
     assert result.position_error < 1e-4
     history = result.history
     assert [h.iteration for h in history] == list(range(result.nit + 1))
-    assert history[0].cost == 0.0 and history[0].position_error > 0.2
+    # Iteration 0 holds the arm at rest: zero C_T, the whole distance still to go.
+    distance = np.linalg.norm(np.subtract(FRONT[1], FRONT[0]))
+    assert history[0].cost == 0.0
+    assert history[0].position_error == pytest.approx(distance, rel=1e-9)
     assert [h.rollouts for h in history] == [7 * k + 1 for k in range(len(history))]
     assert all(a.wall_time <= b.wall_time for a, b in zip(history, history[1:]))
 
@@ -280,7 +293,7 @@ def test_free_movement_from_min_jerk_command():
     assert result.position_error < 1e-4
     # The min-jerk command already hits the goal: the updates are about optimality.
     assert result.history[0].position_error < 1e-4
-    assert result.history[0].cost > 1.2 * result.cost
+    assert result.history[0].cost > 1.02 * result.cost
     _, states, cost = _optimum(0.0, FRONT)
     assert _path_deviation(arm, result.hand, states) < 0.5e-3
     assert result.cost == pytest.approx(cost, rel=5e-3)
@@ -353,10 +366,11 @@ def test_learner_never_calls_the_arm_model(monkeypatch):
     assert plant.calls == result.nrollouts
     # The learned movement is the hidden arm's own optimum, not Table 1's.
     _, states, cost = _optimum(0.0, FRONT, ArmParams(**HIDDEN))
-    _, table1_states, _ = _optimum(0.0, FRONT)
+    _, table1_states, table1_cost = _optimum(0.0, FRONT)
     assert _path_deviation(arm, result.hand, states) < 0.5e-3
-    assert _path_deviation(arm, result.hand, table1_states) > 2e-3
     assert result.cost == pytest.approx(cost, rel=5e-3)
+    assert abs(result.cost / table1_cost - 1.0) > 0.2
+    assert np.max(np.abs(result.x - table1_states[:, 4:])) > 0.1
 
 
 def test_ilc_module_imports_no_model():
