@@ -33,7 +33,6 @@ from mtc_planner.core.targets import MOVEMENTS
 ROOT = Path(__file__).resolve().parents[1]
 
 
-
 def _task(name):
     """Return (start m, goal m, duration s) of a movement of the project's target set."""
     task = MOVEMENTS[name]
