@@ -404,3 +404,37 @@ def test_full_disk_is_reported_and_the_node_keeps_running(ros_processes, ros_gra
     recovered = [int(m.message.data.split()[0])
                  for m in reader.iter_messages(tmp_path / 'full')]
     assert recovered and recovered == list(range(len(recovered)))
+
+
+@pytest.mark.parametrize('name, value, match', [
+    ('compression', 'bz2', 'compression'),
+    ('output_dir', '', 'output_dir'),
+])
+def test_invalid_parameters_are_rejected(rclpy_context, name, value, match):
+    from rclpy.parameter import Parameter
+
+    from mtc_planner.ros.recorder import Recorder
+
+    with pytest.raises(ValueError, match=match):
+        Recorder(context=rclpy_context, parameter_overrides=[Parameter(name, value=value)])
+
+
+def test_recorder_parameters_are_declared_read_only_with_descriptions(rclpy_context, tmp_path):
+    from rclpy.parameter import Parameter
+
+    from mtc_planner.ros.recorder import Recorder
+
+    node = Recorder(context=rclpy_context, parameter_overrides=[
+        Parameter('autostart', value=False), Parameter('output_dir', value=str(tmp_path))])
+    try:
+        names = ['output_dir', 'bag_name', 'topics', 'exclude_topics', 'include_hidden_topics',
+                 'discovery_period', 'flush_period', 'status_period', 'chunk_size',
+                 'compression', 'qos_depth', 'autostart']
+        for descriptor in node.describe_parameters(names):
+            assert descriptor.read_only and descriptor.description, descriptor.name
+        assert node.state == RecorderStatus.STATE_IDLE
+        assert node.set_parameters([Parameter('flush_period', value=2.0)])[0].successful is False
+        assert node.config.flush_period == 0.5 and node.config.topics == ()
+    finally:
+        node.close()
+        node.destroy_node()
