@@ -128,14 +128,19 @@ class _Replayer:
 
     def __init__(self, node, info, messages, args):
         self._node = node
-        self._messages = messages
         self._args = args
         self._publishers = {}
         for topic in sorted({message.topic for message in messages}):
             topic_info = info.topic(topic)
+            try:
+                message_type = message_class(topic_info.type)
+            except LookupError as error:
+                node.get_logger().warning(f'not replaying {topic}: {error}')
+                continue
             profiles = yaml.safe_load(topic_info.offered_qos_profiles or '[]') or []
             self._publishers[topic] = node.create_publisher(
-                message_class(topic_info.type), topic, offer_qos(profiles, args.qos_depth))
+                message_type, topic, offer_qos(profiles, args.qos_depth))
+        self._messages = [message for message in messages if message.topic in self._publishers]
         self._clock = node.create_publisher(Clock, '/clock', QoSProfile(depth=10)) \
             if args.clock > 0 else None
 
@@ -193,8 +198,9 @@ def main(argv=None):
     Returns
     -------
     int
-        0 when the replay ended or was interrupted, 1 when the bag cannot be read or its
-        topics cannot be published.
+        0 when the replay ended or was interrupted, 1 when the bag cannot be read or the
+        subscribers awaited did not come (topics whose type is not installed are skipped with
+        a warning).
 
     """
     args, ros_args = _parse(sys.argv[1:] if argv is None else argv)
@@ -223,7 +229,7 @@ def main(argv=None):
                 break
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (LookupError, TimeoutError) as error:
+    except TimeoutError as error:
         print(f'mtc-replay: {error}', file=sys.stderr)
         return 1
     finally:
