@@ -4,9 +4,9 @@
 Tests of the iterative learning controller (mtc_planner.core.ilc).
 
 The learner sees plants only through rollouts. Oracles: the analytic minimum-energy control
-of a linear plant; the minimum torque-change optimum of the arm computed independently by
-scipy's solve_bvp on the Euler-Lagrange equations (eq. 5.6) with the arm's analytic
-Jacobian; and the issue's numbers (iterations, rollouts, errors).
+of a linear plant; the planner's minimum torque-change solution (multiple shooting),
+itself checked here against scipy's solve_bvp on the Euler-Lagrange equations (eq. 5.6);
+and the issue's numbers (iterations, rollouts, errors).
 """
 
 import ast
@@ -27,7 +27,9 @@ from mtc_planner.core import ilc
 from mtc_planner.core.arm import Arm, ArmParams
 from mtc_planner.core.ilc import IlcLearner, IlcProblem, IlcStatus, learn, torque_change_cost
 from mtc_planner.core.minjerk import joint_trajectory, minimum_jerk, sample_times
+from mtc_planner.core.mtc import plan_min_torque_change
 from mtc_planner.core.plant import ModelPlant, simulate
+from mtc_planner.core.problem import MovementProblem
 from mtc_planner.core.targets import MOVEMENTS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -73,24 +75,24 @@ def _min_jerk_states(arm, movement, dt=DT):
 
 @functools.lru_cache(maxsize=None)
 def _optimum(payload_mass, movement, params=None):
-    """
-    Return the minimum torque-change movement (t, states (N, 6), C_T) by solve_bvp.
-
-    Table 1's free arm starts from the minimum-jerk movement; other arms continue from
-    Table 1's solution (the minimum-jerk guess is too far for solve_bvp there).
-    """
+    """Return the planner's minimum torque-change movement: t, states (N, 6), C_T."""
     arm = Arm(params, payload_mass=payload_mass)
+    plan = plan_min_torque_change(MovementProblem(arm=arm, duration=movement[2],
+                                                  start=movement[0], goal=movement[1]))
+    assert plan.success, plan.message
+    states = np.hstack([plan.joint_positions, plan.joint_velocities, plan.torques])
+    return plan.t, states, plan.cost_torque_change
+
+
+def _bvp_optimum(movement):
+    """Return Table 1's optimum (t, states, C_T) by scipy's solve_bvp on eq. 5.6."""
+    arm = Arm()
     n3 = 3 * arm.n
-    if params is None and payload_mass == 0.0:
-        t_guess = _grid(movement[2], movement[2] / 50)
-        guess = _min_jerk_states(arm, movement, movement[2] / 50)
-        costate = np.zeros_like(guess)
-        costate[:, 4:] = np.gradient(guess[:, 4:], t_guess, axis=0)
-        y_guess = np.hstack([guess, costate]).T
-    else:
-        t_guess, y_guess = _optimum_solution(movement)
-    x0 = _rest_state(arm, movement[0])
-    xf = _rest_state(arm, movement[1])
+    t_guess = _grid(movement[2], movement[2] / 50)
+    guess = _min_jerk_states(arm, movement, movement[2] / 50)
+    costate = np.zeros_like(guess)
+    costate[:, 4:] = np.gradient(guess[:, 4:], t_guess, axis=0)
+    x0, xf = _rest_state(arm, movement[0]), _rest_state(arm, movement[1])
 
     def fun(t, y):
         x, psi = y[:n3].T, y[n3:].T
@@ -101,23 +103,12 @@ def _optimum(payload_mass, movement, params=None):
     def bc(ya, yb):
         return np.r_[ya[:n3] - x0, yb[:n3] - xf]
 
-    sol = solve_bvp(fun, bc, t_guess, y_guess, tol=BVP_TOL, max_nodes=100000)
+    sol = solve_bvp(fun, bc, t_guess, np.hstack([guess, costate]).T, tol=BVP_TOL,
+                    max_nodes=100000)
     assert sol.status == 0, sol.message
-    if params is None and payload_mass == 0.0:
-        _SOLUTIONS[movement] = (sol.x, sol.y)
     t = _grid(movement[2])
     y = sol.sol(t)
-    cost = 0.5 * np.trapezoid(np.sum(y[n3 + 4:] ** 2, axis=0), t)
-    return t, y[:n3].T, cost
-
-
-# solve_bvp meshes and solutions of Table 1's free arm, by movement (continuation starts).
-_SOLUTIONS = {}
-
-
-def _optimum_solution(movement):
-    _optimum(0.0, movement)
-    return _SOLUTIONS[movement]
+    return t, y[:n3].T, 0.5 * np.trapezoid(np.sum(y[n3 + 4:] ** 2, axis=0), t)
 
 
 def _path_deviation(arm, hand, states):
@@ -245,6 +236,14 @@ def test_linear_plant_reaches_the_analytic_optimum_in_one_update():
     assert result.cost == pytest.approx(0.5 * np.sum(u_star**2 * DT), rel=1e-4)
 
 
+def test_reference_optimum_agrees_with_solve_bvp():
+    t, states, cost = _optimum(0.0, FRONT)
+    t_bvp, states_bvp, cost_bvp = _bvp_optimum(FRONT)
+    assert np.array_equal(t, t_bvp)
+    assert _path_deviation(Arm(), Arm().forward_kinematics(states[:, :2]), states_bvp) < 1e-6
+    assert cost == pytest.approx(cost_bvp, rel=1e-4)
+
+
 @pytest.fixture(scope='module')
 def free_from_zero():
     arm = Arm()
@@ -318,7 +317,6 @@ def test_slowdown_gamma_04_error_falls_as_in_fig9():
     assert result.cost == pytest.approx(cost, rel=5e-3)
 
 
-@pytest.mark.slow
 def test_large_movement_from_zero():
     arm = Arm()
     result = learn(ModelPlant(arm), _problem(arm, LARGE))
@@ -328,7 +326,6 @@ def test_large_movement_from_zero():
     assert result.cost == pytest.approx(cost, rel=5e-3)
 
 
-@pytest.mark.slow
 def test_payload_unknown_to_the_learner():
     payload = 0.5  # kg in the hand, known to the plant only
     model, plant_arm = Arm(), Arm(payload_mass=payload)
