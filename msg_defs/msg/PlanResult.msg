@@ -5,6 +5,7 @@ uint8 STATUS_INVALID_REQUEST = 1   # a field is malformed (NaN, negative duratio
 uint8 STATUS_UNREACHABLE = 2       # a start, goal or via point lies outside the arm's workspace
 uint8 STATUS_NOT_CONVERGED = 3     # the solver stopped before meeting its tolerance; best iterate
 uint8 STATUS_INTERNAL_ERROR = 4    # an unexpected failure inside the planner
+uint8 STATUS_CANCELLED = 5         # the caller cancelled the request (PlanMovement action)
 
 string request_id                          # identifier copied from the request
 uint8 status                               # one of the STATUS_* constants
