@@ -343,6 +343,26 @@ def test_payload_unknown_to_the_learner():
     _, true_states, true_cost = _optimum(payload, FRONT)
     assert _path_deviation(model, result.hand, true_states) < 1e-3
     assert result.cost == pytest.approx(true_cost, rel=5e-3)
+    # It left the wrong model's path for the true optimum's (1.3 mm apart).
+    assert _path_deviation(model, result.hand, plan) > 1e-3
+    assert _path_deviation(model, result.hand, true_states) < 0.01 * \
+        _path_deviation(model, result.hand, plan)
+
+
+@pytest.mark.slow
+def test_carrying_alpha_over_is_the_slow_variant():
+    # Eq. 5.11 read literally (alpha carried from one iteration to the next) on the large
+    # movement: within the 6 iterations in which the least-squares costate start converges,
+    # its error jumps around (up by more than 0.5 m once) and is still centimetres.
+    arm = Arm()
+    problem = _problem(arm, LARGE)
+    fresh = learn(ModelPlant(arm), problem)
+    assert fresh.success and fresh.nit <= 6
+    with pytest.warns(RuntimeWarning, match='maximum number of iterations'):
+        carried = learn(ModelPlant(arm), problem, alpha_start='previous', max_iter=6)
+    errors = np.array([h.position_error for h in carried.history])
+    assert carried.status == IlcStatus.MAX_ITERATIONS
+    assert np.any(np.diff(errors) > 0.5) and errors[-1] > 0.01
 
 
 def test_learner_never_calls_the_arm_model(monkeypatch):
@@ -547,7 +567,7 @@ def test_bad_problem_names_the_field(change, name):
 
 @pytest.mark.parametrize('option, value', [
     ('gamma', 0.0), ('gamma', 1.5), ('eps', -1e-6), ('eps', np.ones(5)),
-    ('difference', 'backward'), ('max_iter', 0), ('max_iter', 2.5), ('tol_position', 0.0),
+    ('difference', 'backward'), ('alpha_start', 'zero'), ('max_iter', 0), ('max_iter', 2.5), ('tol_position', 0.0),
     ('tol_state', -1.0),
     ('tol_step', np.nan), ('max_wall_time', 0.0),
 ])

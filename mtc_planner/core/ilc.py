@@ -304,6 +304,10 @@ class IlcLearner:
     difference : {'forward', 'central'}
         'forward' is eq. A.7 (3n + 1 rollouts per iteration); 'central' also moves from
         ``x0 - eps_j e_j`` (6n + 1 rollouts) and removes the O(eps) bias.
+    alpha_start : {'least-squares', 'previous'}
+        Where the Newton correction starts: the least-squares costate of the command just
+        executed (converges), or the previous iteration's alpha, the literal reading of
+        eq. 5.11 (kept to reproduce its slow convergence and divergence, docs/ilc.md).
     max_iter : int
         Maximum number of command updates.
     tol_position : float
@@ -326,7 +330,8 @@ class IlcLearner:
     """
 
     def __init__(self, plant: Plant, problem: IlcProblem, *, gamma: float = 1.0,
-                 eps=1e-6, difference: str = 'forward', max_iter: int = 20,
+                 eps=1e-6, difference: str = 'forward', alpha_start: str = 'least-squares',
+                 max_iter: int = 20,
                  tol_position: float = 1e-4, tol_state: float = 1e-3,
                  tol_step: float = 1e-3, max_wall_time: Optional[float] = None):
         if not callable(getattr(plant, 'rollout', None)):
@@ -342,6 +347,9 @@ class IlcLearner:
             raise ValueError(f'eps must be a positive scalar or shape ({n3},), got {eps!r}')
         if difference not in ('forward', 'central'):
             raise ValueError(f"difference must be 'forward' or 'central', got {difference!r}")
+        if alpha_start not in ('least-squares', 'previous'):
+            raise ValueError("alpha_start must be 'least-squares' or 'previous', got "
+                             f'{alpha_start!r}')
         if not (isinstance(max_iter, (int, np.integer)) and max_iter >= 1):
             raise ValueError(f'max_iter must be a positive integer, got {max_iter!r}')
         for name, value in (('tol_position', tol_position), ('tol_state', tol_state),
@@ -355,6 +363,7 @@ class IlcLearner:
         self.gamma = float(gamma)
         self.eps = eps_arr
         self.difference = difference
+        self.alpha_start = alpha_start
         self.max_iter = int(max_iter)
         self.tol_position = float(tol_position)
         self.tol_state = float(tol_state)
@@ -581,7 +590,8 @@ class IlcLearner:
         # W^-1 c with W = R^T R, c = Dx(t_f)^-1 E.
         c = np.linalg.solve(dx[-1], error)
         correction = solve_triangular(r, solve_triangular(r, c, trans='T'))
-        alpha = alpha_ls + self.gamma * correction
+        previous = self.alpha_start == 'previous' and np.all(np.isfinite(self._alpha))
+        alpha = (self._alpha if previous else alpha_ls) + self.gamma * correction
         u_new = q_mid.transpose(0, 2, 1) @ alpha
         z_new = np.empty_like(self._z)
         z_new[0] = problem.x0[2 * n:]
