@@ -567,9 +567,8 @@ def test_bad_problem_names_the_field(change, name):
 
 @pytest.mark.parametrize('option, value', [
     ('gamma', 0.0), ('gamma', 1.5), ('eps', -1e-6), ('eps', np.ones(5)),
-    ('difference', 'backward'), ('alpha_start', 'zero'), ('max_iter', 0), ('max_iter', 2.5), ('tol_position', 0.0),
-    ('tol_state', -1.0),
-    ('tol_step', np.nan), ('max_wall_time', 0.0),
+    ('difference', 'backward'), ('alpha_start', 'zero'), ('max_iter', 0), ('max_iter', 2.5),
+    ('tol_position', 0.0), ('tol_state', -1.0), ('tol_step', np.nan), ('max_wall_time', 0.0),
 ])
 def test_bad_option_names_the_option(option, value):
     plant, problem = _small_problem()
