@@ -3,12 +3,18 @@
 """
 ``mtc-replay`` as a process: every message, in order, with the recorded timing; /clock.
 
-The subscriber is this test process; timing is measured with the receive timestamps DDS puts
-on each message, so the test's own executor latency does not count.
+A listener process subscribes to the replayed topics and notes the receive timestamp DDS puts
+on each message, so its own executor latency does not count. The machine's two cores are shared
+with other jobs, which can keep a process off the CPU for several milliseconds; the replay and
+the listener therefore run with real-time priority where that is allowed (as root), so that
+what is measured is the replay's timing rather than the machine's load.
 """
 
+import json
+import os
 import signal
 import sys
+import textwrap
 
 from geometry_msgs.msg import PointStamped
 import numpy as np
@@ -20,7 +26,6 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 from rclpy.serialization import serialize_message
-from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
 from mtc_planner.bag.writer import BagWriter
@@ -65,53 +70,95 @@ def make_bag(directory, count=40, seed=3):
     return bag.path, expected
 
 
-class _Listener:
-    """Subscriptions of the test process that note (topic, index, receive time)."""
+LISTENER = textwrap.dedent('''
+    import json, sys
+    import rclpy
+    from geometry_msgs.msg import PointStamped
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import String
 
-    def __init__(self, node):
-        self.received = []
-        self.clock = []
-        node.create_subscription(String, 'replay_a', self._on_a, RELIABLE)
-        node.create_subscription(PointStamped, 'replay_b', self._on_b, RELIABLE)
-        node.create_subscription(Clock, '/clock', self._on_clock, 100)
+    count, out = int(sys.argv[1]), sys.argv[2]
+    rclpy.init()
+    node = rclpy.create_node('replay_listener')
+    received, clock = [], []
+    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    node.create_subscription(String, 'replay_a', lambda m, i: received.append(
+        ['/replay_a', int(m.data), i['received_timestamp']]), qos)
+    node.create_subscription(PointStamped, 'replay_b', lambda m, i: received.append(
+        ['/replay_b', int(m.point.x), i['received_timestamp']]), qos)
+    node.create_subscription(Clock, '/clock', lambda m: clock.append(
+        m.clock.sec * 1000000000 + m.clock.nanosec), 100)
+    while len(received) < count:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    with open(out, 'w') as stream:
+        json.dump({'received': received, 'clock': clock}, stream)
+    node.destroy_node()
+    rclpy.try_shutdown()
+''')
 
-    def _on_a(self, message, info):
-        self.received.append(('/replay_a', int(message.data), info['received_timestamp']))
 
-    def _on_b(self, message, info):
-        self.received.append(('/replay_b', int(message.point.x), info['received_timestamp']))
+def _real_time():
+    """Give the child process real-time priority, or at least a better nice value."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))
+    except (OSError, AttributeError):
+        try:
+            os.nice(-10)
+        except OSError:
+            pass
 
-    def _on_clock(self, message):
-        self.clock.append(message.clock.sec * 1_000_000_000 + message.clock.nanosec)
+
+def _listen(ros_processes, ros_graph, tmp_path, count):
+    """Start the listener process and wait until it subscribes; return it and its output."""
+    out = tmp_path / 'received.json'
+    listener = ros_processes.start([sys.executable, '-c', LISTENER, str(count), str(out)],
+                                   name='listener', preexec_fn=_real_time)
+    ros_graph.wait_for_subscribers('replay_a')
+    ros_graph.wait_for_subscribers('replay_b')
+    return listener, out
 
 
-def _timing_error(received, expected, rate=1.0):
-    """Return the largest |received interval - recorded interval / rate|, ns."""
+def _results(ros_graph, listener, out):
+    ros_graph.spin_until(lambda: not listener.running(), 'the listener to receive everything')
+    assert listener.returncode == 0, listener.describe()
+    results = json.loads(out.read_text())
+    return [tuple(item) for item in results['received']], results['clock']
+
+
+def _timing_errors(received, expected, rate=1.0):
+    """Return received interval - recorded interval / rate for each interval, ns."""
     got = np.diff([stamp for _, _, stamp in received]).astype(float)
     wanted = np.diff([stamp for _, _, stamp in expected]).astype(float) / rate
-    return float(np.max(np.abs(got - wanted)))
+    return got - wanted
+
+
+def _check_timing(received, expected, rate=1.0):
+    errors = _timing_errors(received, expected, rate)
+    worst = int(np.argmax(np.abs(errors)))
+    assert abs(errors[worst]) <= TOLERANCE_NS, (
+        f'interval {worst} is off by {errors[worst] / 1e6:.2f} ms; all (ms): '
+        f'{np.round(errors / 1e6, 2).tolist()}')
 
 
 def _replay(ros_processes, bag, *options):
     return ros_processes.start([sys.executable, '-m', 'mtc_planner.cli.replay', str(bag),
                                 '--wait-for-subscribers', '--delay', '0.3', *options],
-                               name='replay')
+                               name='replay', preexec_fn=_real_time)
 
 
 @pytest.mark.ros
 def test_replay_delivers_every_message_in_order_with_original_timing(
         ros_processes, ros_graph, tmp_path):
     bag, expected = make_bag(tmp_path)
-    listener = _Listener(ros_graph.node)
+    listener, out = _listen(ros_processes, ros_graph, tmp_path, len(expected))
     replay = _replay(ros_processes, bag)
-    ros_graph.spin_until(lambda: len(listener.received) >= len(expected), 'every message')
+    received, clock = _results(ros_graph, listener, out)
     assert replay.wait() == 0, replay.describe()
-    received = sorted(listener.received, key=lambda item: item[2])
+    received.sort(key=lambda item: item[2])
     assert [(t, i) for t, i, _ in received] == [(t, i) for t, i, _ in expected]
-    error = _timing_error(received, expected)
-    assert error <= TOLERANCE_NS, f'largest interval error {error / 1e6:.2f} ms'
+    _check_timing(received, expected)
     # /clock carries bag time over the replayed span, increasing.
-    clock = listener.clock
     assert len(clock) > 20 and np.all(np.diff(clock) > 0)
     assert T0 <= clock[0] and clock[-1] <= expected[-1][2]
 
@@ -121,18 +168,16 @@ def test_rate_topics_offset_and_loop(ros_processes, ros_graph, tmp_path):
     bag, expected = make_bag(tmp_path)
     offset = 0.4
     kept = [e for e in expected if e[0] == '/replay_a' and e[2] >= T0 + offset * 1e9]
-    listener = _Listener(ros_graph.node)
+    listener, out = _listen(ros_processes, ros_graph, tmp_path, 2 * len(kept))
     replay = _replay(ros_processes, bag, '--rate', '2', '--topics', 'replay_a',
                      '--start-offset', str(offset), '--loop')
-    ros_graph.spin_until(lambda: len(listener.received) >= 2 * len(kept), 'two loops')
+    received, clock = _results(ros_graph, listener, out)
     assert replay.stop(signal.SIGINT) == 0, replay.describe()
-    first, second = listener.received[:len(kept)], listener.received[len(kept):2 * len(kept)]
+    first, second = received[:len(kept)], received[len(kept):]
     assert [i for _, i, _ in first] == [i for _, i, _ in second] == [i for _, i, _ in kept]
-    assert all(topic == '/replay_a' for topic, _, _ in listener.received)
-    error = _timing_error(first, kept, rate=2.0)
-    assert error <= TOLERANCE_NS, f'largest interval error {error / 1e6:.2f} ms'
-    # /clock runs at bag time: twice as fast as the wall clock at rate 2.
-    assert len(listener.clock) > 10 and listener.clock[0] >= T0 + offset * 1e9
+    assert all(topic == '/replay_a' for topic, _, _ in received)
+    _check_timing(first, kept, rate=2.0)
+    assert len(clock) > 10 and clock[0] >= T0 + offset * 1e9
 
 
 def test_replay_rejects_bad_options_and_missing_bags(tmp_path, capsys):

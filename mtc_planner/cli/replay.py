@@ -36,6 +36,8 @@ __all__ = ['main', 'replay_schedule']
 # The last stretch before a message's due time is waited for by polling the clock, because
 # sleep() may overshoot by a scheduler tick.
 _SPIN_WAIT_NS = 1_000_000
+# Seconds at most to wait for reliable subscribers to acknowledge the last messages.
+_ACK_TIMEOUT = 1.0
 
 
 def replay_schedule(log_times, rate=1.0, start_offset=0.0):
@@ -180,9 +182,11 @@ class _Replayer:
         return len(schedule)
 
     def wait_for_acknowledgements(self, timeout):
-        """Wait until reliable subscribers acknowledged everything, `timeout` s at most each."""
+        """Wait until reliable subscribers acknowledged everything, `timeout` s at most."""
+        deadline = time.monotonic() + timeout
         for publisher in self._publishers.values():
-            publisher.wait_for_all_acked(Duration(seconds=timeout))
+            remaining = max(0.0, deadline - time.monotonic())
+            publisher.wait_for_all_acked(Duration(nanoseconds=int(remaining * 1e9)))
 
 
 def main(argv=None):
@@ -223,10 +227,12 @@ def main(argv=None):
         time.sleep(args.delay)
         while True:
             count = replayer.play_once()
-            replayer.wait_for_acknowledgements(args.wait_timeout)
             node.get_logger().info(f'replayed {count} messages')
             if not args.loop or count == 0:
                 break
+        # Let the last messages reach reliable subscribers before the publishers go away
+        # (DDS acknowledges on its heartbeat period, so the wait is bounded).
+        replayer.wait_for_acknowledgements(_ACK_TIMEOUT)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except TimeoutError as error:
