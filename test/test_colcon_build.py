@@ -42,8 +42,9 @@ def _in_install_space(install, command):
     env = {k: v for k, v in os.environ.items() if k not in ('PYTHONPATH', 'AMENT_PREFIX_PATH')}
     env['AMENT_PREFIX_PATH'] = str(VENV)  # the underlay: the ROS wheels
     script = f'. "{install}/setup.sh" && {command}'
-    return subprocess.run(['bash', '-c', script], env=env, capture_output=True, text=True,
-                          timeout=120)
+    # Run from the install space, so the source tree is not on sys.path by way of the cwd.
+    return subprocess.run(['bash', '-c', script], env=env, cwd=install, capture_output=True,
+                          text=True, timeout=120)
 
 
 def test_both_packages_are_installed(colcon_install):
