@@ -26,13 +26,15 @@ stopped with SIGINT, then SIGKILL; conftest.py removes the Fast DDS shared-memor
 killed processes leave in /dev/shm at the end of the session.
 """
 
+import os
 from pathlib import Path
 import signal
 import subprocess
 import sys
 import time
 
-__all__ = ['DEFAULT_TIMEOUT', 'Graph', 'ProcessGroup', 'RosProcess', 'ros_arguments']
+__all__ = ['DEFAULT_TIMEOUT', 'Graph', 'ProcessGroup', 'RosProcess', 'real_time_priority',
+           'ros_arguments']
 
 #: Seconds a wait gives up after (process start, discovery and first message included).
 DEFAULT_TIMEOUT = 30.0
@@ -73,6 +75,23 @@ def _yaml_value(value):
     if isinstance(value, str):
         return "'" + value.replace("'", "''") + "'"
     return repr(value)
+
+
+def real_time_priority():
+    """
+    Give the calling process real-time (SCHED_FIFO) priority, or at least nice -10.
+
+    Use it as ``preexec_fn`` of a process whose timing a test measures: the machine's cores
+    are shared with other jobs, which can keep a process off the CPU for several milliseconds.
+    Where neither is allowed (not root), the process runs as it is.
+    """
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))
+    except (OSError, AttributeError):
+        try:
+            os.nice(-10)
+        except OSError:
+            pass
 
 
 class RosProcess:

@@ -11,7 +11,6 @@ what is measured is the replay's timing rather than the machine's load.
 """
 
 import json
-import os
 import signal
 import sys
 import textwrap
@@ -37,6 +36,7 @@ from mtc_planner.ros.bag_io import (
     qos_from_profile,
     request_qos,
 )
+from rosutil import real_time_priority
 
 TOLERANCE_NS = 5_000_000  # the issue's bound on the inter-message timing error at rate 1
 T0 = 1_800_000_000_000_000_000
@@ -98,22 +98,11 @@ LISTENER = textwrap.dedent('''
 ''')
 
 
-def _real_time():
-    """Give the child process real-time priority, or at least a better nice value."""
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))
-    except (OSError, AttributeError):
-        try:
-            os.nice(-10)
-        except OSError:
-            pass
-
-
 def _listen(ros_processes, ros_graph, tmp_path, count):
     """Start the listener process and wait until it subscribes; return it and its output."""
     out = tmp_path / 'received.json'
     listener = ros_processes.start([sys.executable, '-c', LISTENER, str(count), str(out)],
-                                   name='listener', preexec_fn=_real_time)
+                                   name='listener', preexec_fn=real_time_priority)
     ros_graph.wait_for_subscribers('replay_a')
     ros_graph.wait_for_subscribers('replay_b')
     return listener, out
@@ -144,7 +133,7 @@ def _check_timing(received, expected, rate=1.0):
 def _replay(ros_processes, bag, *options):
     return ros_processes.start([sys.executable, '-m', 'mtc_planner.cli.replay', str(bag),
                                 '--wait-for-subscribers', '--delay', '0.3', *options],
-                               name='replay', preexec_fn=_real_time)
+                               name='replay', preexec_fn=real_time_priority)
 
 
 @pytest.mark.ros
