@@ -10,6 +10,7 @@ package_name = 'mtc_planner'
 
 # Console scripts: nodes (ros2 run mtc_planner <node>) and the command-line tools.
 console_scripts = [
+    'mtc-reproduce = mtc_planner.cli.reproduce:main',
 ]
 
 setup(
