@@ -10,6 +10,10 @@ package_name = 'mtc_planner'
 
 # Console scripts: nodes (ros2 run mtc_planner <node>) and the command-line tools.
 console_scripts = [
+    'planner_node = mtc_planner.ros.planner:main',
+    'arm_sim_node = mtc_planner.ros.arm_sim:main',
+    'mtc-request = mtc_planner.cli.request:main',
+    'mtc-demo = mtc_planner.cli.demo:main',
     'mtc-reproduce = mtc_planner.cli.reproduce:main',
 ]
 

@@ -1,0 +1,27 @@
+# Parameters of planner_node (mtc_planner/ros/planner.py), SI units.
+# Load with:  planner_node --ros-args --params-file config/planner.yaml
+# Every value here is the node's default; each is checked when set (ranges in the node's
+# parameter descriptors: `ros2 param describe /planner <name>`).
+planner:
+  ros__parameters:
+    model: min-torque-change   # model for requests that leave it empty: min-jerk or min-torque-change
+    duration: 0.5              # s, movement time for requests that give 0 (and for the goal topic)
+    sample_period: 0.001       # s, output sample period for requests that give 0
+    method: msn                # torque-change solver: msn (multiple shooting) or shooting (the paper's)
+    solver:
+      tol: 1.0e-9              # rad, largest scaled boundary residual of a converged solve
+      maxiter: 0               # solver iterations; 0 keeps each method's own limit
+    goal_tolerance: 1.0e-6     # m, a "success" whose hand path misses an end point by more is "not converged"
+    max_duration: 10.0         # s, longest movement accepted
+    max_samples: 100000        # most trajectory samples a request may ask for
+    max_queue: 10000           # requests waiting beyond this are answered at once with an error
+    service_timeout: 60.0      # s, longest wait of a compute_plan / plan_movement caller
+    simulator_timeout: 2.0     # s, longest wait for the simulator's reset (goal topic)
+    qos:
+      result_depth: 1000       # messages, history of plan_result (read-only)
+    arm:                       # planning model: Uno, Kawato & Suzuki (1989) Table 1, shoulder then elbow
+      mass: [0.9, 1.1]         # kg
+      length: [0.25, 0.35]     # m
+      com: [0.11, 0.15]        # m, joint to centre of mass
+      inertia: [0.065, 0.1]    # kg*m^2, about the proximal joint
+      viscosity: [0.08, 0.08]  # N*m*s/rad

@@ -1,0 +1,271 @@
+# Copyright 2026 mtc_planner developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+``mtc-request``: ask a running planner node for a plan, as ``ros2 topic pub`` would, and print it.
+
+Takes the options of ``mtc-plan`` (the same parser), publishes the movement as a
+``mtc_planner_msgs/PlanRequest`` on ``plan_request`` and waits for the ``PlanResult`` with the
+same request id on ``plan_result``, then writes it as JSON (the keys of ``mtc-plan`` plus
+``request_id``, ``status``, ``status_name``, ``message`` and ``joint_accelerations``)::
+
+    mtc-request --model min-torque-change --start -0.175 0.3 --goal 0.075 0.3 --duration 0.6
+    mtc-request --start 0.075 0.45 --goal -0.05 0.3 --via 0.03 0.4 --duration 1 --repeat 50
+    mtc-request ... --ros-args -r __ns:=/robot1     # a planner in another namespace
+
+``--repeat N`` sends N requests (ids ``ID-1`` .. ``ID-N``), each when the previous one is
+answered, or all at once with ``--burst``, and reports the round-trip latencies (median and
+99th percentile, from publishing to receiving) on standard error; the JSON is the last
+answer. ``--plot`` draws the planned hand path and speed.
+
+Exit status: 0 success; 2 invalid input (one line naming the option); 3 the solver did not
+converge (the JSON is still written); 4 the planner answered with an error status (the JSON
+holds its message); 5 no planner, or no answer within ``--timeout`` seconds.
+"""
+
+import json
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+from mtc_planner.cli.plan import build_parser as plan_parser
+from mtc_planner.ros import convert
+
+__all__ = ['main', 'build_parser', 'request_from_args', 'outcome_to_json']
+
+EXIT_OK = 0
+EXIT_USAGE = 2
+EXIT_NOT_CONVERGED = 3
+EXIT_PLANNER_ERROR = 4
+EXIT_TIMEOUT = 5
+
+
+class _UsageError(Exception):
+    """Invalid command-line input; the message names the option."""
+
+
+def build_parser():
+    """Return the parser: ``mtc-plan``'s options plus the request options."""
+    parser = plan_parser()
+    parser.prog = 'mtc-request'
+    parser.description = ('Send a PlanRequest to a running planner node and print its '
+                          'PlanResult as JSON.')
+    parser.add_argument('--request-id', metavar='ID',
+                        help='request id (default: mtc-request-<pid>)')
+    parser.add_argument('--timeout', type=float, default=10.0, metavar='S',
+                        help='seconds to wait for a planner and for each answer (default 10)')
+    parser.add_argument('--burst', action='store_true',
+                        help='with --repeat: send all requests at once instead of each after '
+                             'the answer to the previous one')
+    return parser
+
+
+def request_from_args(args, request_id):
+    """
+    Return the PlanRequest that the parsed ``mtc-plan`` options describe.
+
+    Raises
+    ------
+    _UsageError
+        For options that go together but are not both given, or an unreadable --arm file.
+
+    """
+    from geometry_msgs.msg import Point
+    from mtc_planner_msgs.msg import PlanRequest
+
+    if (args.spring_k is None) != (args.spring_anchor is None):
+        raise _UsageError('argument --spring-k: --spring-k and --spring-anchor go together')
+    msg = PlanRequest(request_id=request_id, model=args.model, duration=float(args.duration),
+                      sample_period=float(args.dt), elbow=args.elbow,
+                      method=args.method or '', payload_mass=float(args.payload),
+                      spring_stiffness=float(args.spring_k or 0.0))
+    msg.start.x, msg.start.y = args.start
+    msg.goal.x, msg.goal.y = args.goal
+    msg.via_points = [Point(x=x, y=y) for x, y in args.via]
+    msg.gravity.x, msg.gravity.y = args.gravity
+    if args.spring_anchor is not None:
+        msg.spring_anchor.x, msg.spring_anchor.y = args.spring_anchor
+    if args.arm:
+        params = _load_arm(args.arm)
+        for name, value in params.to_dict().items():
+            setattr(msg.arm, name, value)
+    return msg
+
+
+def _load_arm(path):
+    import yaml
+
+    from mtc_planner.core.arm import ArmParams
+
+    try:
+        with open(path, encoding='utf-8') as f:
+            return ArmParams.from_dict(yaml.safe_load(f))
+    except OSError as exc:
+        raise _UsageError(f'argument --arm: cannot read {path!r}: {exc.strerror}') from None
+    except (yaml.YAMLError, ValueError, TypeError) as exc:
+        raise _UsageError(f'argument --arm: {path!r}: {exc}') from None
+
+
+def outcome_to_json(outcome):
+    """Return the JSON document of an answer (``mtc-plan``'s keys and the request's status)."""
+    doc = outcome.to_dict()
+    doc['solver'] = {'converged': outcome.status == convert.STATUS_SUCCESS,
+                     'iterations': outcome.iterations, 'solve_time_s': outcome.solve_time,
+                     'message': outcome.message}
+    return doc
+
+
+class _Client:
+    """A node publishing requests and collecting the answers addressed to them."""
+
+    def __init__(self, context):
+        import rclpy
+        from mtc_planner_msgs.msg import PlanRequest, PlanResult
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        self.node = rclpy.create_node(f'mtc_request_{os.getpid()}', context=context)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        self.answers = {}
+        self.pub = self.node.create_publisher(PlanRequest, 'plan_request', qos)
+        self.sub = self.node.create_subscription(PlanResult, 'plan_result', self._on_result,
+                                                 qos, raw=True)
+
+    def _on_result(self, data):
+        arrived = time.perf_counter()
+        try:
+            outcome = convert.decode_plan_result(data)
+        except ValueError:
+            from mtc_planner_msgs.msg import PlanResult
+            from rclpy.serialization import deserialize_message
+
+            outcome = convert.outcome_from_msg(deserialize_message(data, PlanResult))
+        self.answers.setdefault(outcome.request_id, (outcome, arrived))
+
+    def spin_until(self, predicate, timeout):
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return False
+            self.executor.spin_once(timeout_sec=min(left, 0.05))
+        return True
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+def _percentile(values, q):
+    return float(np.percentile(np.asarray(values), q)) if values else math.nan
+
+
+def _plot(outcome, path):
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 4.5))
+    ax.plot(outcome.hand[:, 0], outcome.hand[:, 1], 'k-', label=outcome.model)
+    ax.plot(*outcome.hand[0], 'o', color='tab:green', label='start')
+    ax.plot(*outcome.hand[-1], 's', color='tab:red', label='goal')
+    ax.set_aspect('equal', adjustable='datalim')
+    ax.set(xlabel='X (m)', ylabel='Y (m)', title=f'hand path ({outcome.request_id})')
+    ax.legend(fontsize=8)
+    speed = np.linalg.norm(np.gradient(outcome.hand, outcome.t, axis=0), axis=1)
+    ax2.plot(outcome.t, speed, 'k-')
+    ax2.set(xlabel='t (s)', ylabel='hand speed (m/s)', title='speed')
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def main(argv=None):
+    """Run ``mtc-request``; return the exit status (see the module docstring)."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.signals import SignalHandlerOptions
+    from rclpy.utilities import remove_ros_args
+
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser()
+    try:
+        args = parser.parse_args(remove_ros_args(['mtc-request', *argv])[1:])
+    except Exception as exc:  # noqa: B902 - mtc-plan's parser raises its own usage error
+        sys.stderr.write(f'mtc-request: error: {exc}\n')
+        return EXIT_USAGE
+    try:
+        if not (math.isfinite(args.timeout) and args.timeout > 0):
+            raise _UsageError(f'argument --timeout: must be positive, got {args.timeout}')
+        base_id = args.request_id or f'mtc-request-{os.getpid()}'
+        ids = [base_id] if args.repeat == 1 else [f'{base_id}-{k}'
+                                                  for k in range(1, args.repeat + 1)]
+        requests = [request_from_args(args, rid) for rid in ids]
+    except _UsageError as exc:
+        sys.stderr.write(f'mtc-request: error: {exc}\n')
+        return EXIT_USAGE
+    context = Context()
+    rclpy.init(args=['mtc-request', *argv], context=context,
+               signal_handler_options=SignalHandlerOptions.NO)
+    client = None
+    try:
+        client = _Client(context)
+        if not client.spin_until(lambda: client.pub.get_subscription_count() > 0,
+                                 args.timeout):
+            sys.stderr.write(f'mtc-request: error: no planner subscribes to '
+                             f'{client.pub.topic_name} (waited {args.timeout} s)\n')
+            return EXIT_TIMEOUT
+        sent = {}
+        batches = [requests] if args.burst else [[msg] for msg in requests]
+        for batch in batches:
+            for msg in batch:
+                sent[msg.request_id] = time.perf_counter()
+                client.pub.publish(msg)
+            wanted = [msg.request_id for msg in batch]
+            if not client.spin_until(lambda: all(i in client.answers for i in wanted),
+                                     args.timeout * len(batch)):
+                missing = [i for i in wanted if i not in client.answers]
+                sys.stderr.write(f'mtc-request: error: no answer to {len(missing)} of '
+                                 f'{len(wanted)} request(s) within '
+                                 f'{args.timeout * len(batch):g} s (first: {missing[0]!r}); '
+                                 'is a planner running on this ROS domain?\n')
+                return EXIT_TIMEOUT
+    except KeyboardInterrupt:
+        return 130
+    finally:
+        if client is not None:
+            client.close()
+        rclpy.try_shutdown(context=context)
+    latencies = [client.answers[i][1] - sent[i] for i in ids]
+    if len(ids) > 1:
+        sys.stderr.write(f'mtc-request: {len(ids)} answers; round trip median '
+                         f'{1e3 * _percentile(latencies, 50):.3f} ms, 99th percentile '
+                         f'{1e3 * _percentile(latencies, 99):.3f} ms\n')
+    outcome = client.answers[ids[-1]][0]
+    text = json.dumps(outcome_to_json(outcome), allow_nan=False)
+    try:
+        if args.output:
+            with open(args.output, 'w', encoding='utf-8') as f:
+                f.write(text + '\n')
+        else:
+            sys.stdout.write(text + '\n')
+        if args.plot and outcome.t.size:
+            _plot(outcome, args.plot)
+    except OSError as exc:
+        sys.stderr.write(f'mtc-request: error: cannot write {exc.filename!r}: '
+                         f'{exc.strerror}\n')
+        return EXIT_USAGE
+    if outcome.status == convert.STATUS_SUCCESS:
+        return EXIT_OK
+    sys.stderr.write(f'mtc-request: {convert.STATUS_NAMES.get(outcome.status, "error")}: '
+                     f'{outcome.message}\n')
+    return EXIT_NOT_CONVERGED if outcome.status == convert.STATUS_NOT_CONVERGED else \
+        EXIT_PLANNER_ERROR
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,679 @@
+# Copyright 2026 mtc_planner developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+``arm_sim_node``: the simulated two-link arm, a lifecycle node over :mod:`mtc_planner.core.plant`.
+
+The arm (Uno et al. 1989 eq. 3.1 with its own spring, gravity and payload parameters, which
+may differ from the planner's on purpose) is integrated by the core plant's fixed-step RK4 at
+``rate`` Hz, with its guards (torque, joint angle and velocity limits, NaN and divergence).
+
+Interface (names relative to the node's namespace):
+
+- publishes ``joint_states`` (sensor_msgs/JointState: position rad, velocity rad/s, effort =
+  actuator torque z N m), ``hand_position`` (geometry_msgs/PointStamped, m) and ``/clock``
+  (rosgraph_msgs/Clock) at every integration step, stamped with simulation time;
+- subscribes ``torque_profile`` (trajectory_msgs/JointTrajectory): a whole feed-forward
+  torque profile, the points' effort giving z(t) at their time_from_start (joints shoulder,
+  elbow, or unnamed in that order). It is played from the arm's state when it arrives
+  (usually just set by ``reset``) with z interpolated linearly onto the step grid; its first
+  torque must equal the arm's torque (within 1e-6 N m), since z is a state. The header's
+  frame_id is the *rollout id*;
+- subscribes ``torque_command`` (sensor_msgs/JointState, effort only): a streamed torque
+  setpoint, reached by a linear ramp over one step and then held;
+- serves ``reset`` (mtc_planner_msgs/ResetArm): sets (theta, theta_dot, z); empty arrays keep
+  that part of the state;
+- publishes ``executed_trajectory`` (JointTrajectory: the states the rollout went through,
+  positions, velocities and effort at every step, time from the rollout's start, frame_id =
+  rollout id) and then ``rollout_status`` (mtc_planner_msgs/RolloutStatus) when a profile
+  ends: done, aborted by a guard (the states are published up to the last valid one; the arm
+  then stays halted there until a reset) or preempted by a reset, a setpoint or a newer
+  profile.
+
+The protocol for a learning controller: call ``reset``, publish a profile with a fresh
+rollout id, then read either the ``joint_states`` whose header.frame_id is that id (one per
+step, the first at the initial state; empty frame_id when no rollout plays) or, robust to
+any message loss, the single ``executed_trajectory`` with that id; ``rollout_status`` with the
+id says how it ended and how many joint_states it published.
+
+Timing (parameter ``real_time``): in real time the arm is integrated continuously and every
+sample is published at its wall time. Otherwise the simulation runs only when commanded, as
+fast as it can: a profile is played at once, each setpoint advances the arm by one step, and
+an idle arm is re-published ``idle_publish_rate`` times a second with its unchanged stamp.
+Samples are integrated in blocks of ``block_steps`` steps and serialised in bulk
+(:class:`~mtc_planner.ros.convert.JointStateEncoder`), so publishing costs one
+``publish(bytes)`` per message.
+
+Lifecycle: ``on_configure`` reads the parameters and creates the publishers, subscriptions and
+the service; ``on_activate`` starts the simulation thread; ``on_deactivate`` stops it;
+``on_cleanup`` destroys what configure created. With ``autostart`` (default) the node
+configures and activates itself at start.
+"""
+
+from dataclasses import dataclass
+import math
+import queue
+import signal
+import threading
+import time
+
+from geometry_msgs.msg import PointStamped
+from mtc_planner_msgs.msg import RolloutStatus
+from mtc_planner_msgs.srv import ResetArm
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos_overriding_options import QoSOverridingOptions
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from mtc_planner.core.arm import Arm, ArmParams
+from mtc_planner.core.forces import Spring
+from mtc_planner.core.plant import PlantLimits, simulate
+from mtc_planner.ros import convert
+from mtc_planner.ros.params import (
+    ParamSpec,
+    arm_params_from,
+    arm_specs,
+    declare,
+    install_validation,
+    values,
+)
+
+__all__ = ['SimConfig', 'ArmSimNode', 'PARAMETERS', 'config_from_values', 'main']
+
+NODE_NAME = 'arm_sim'
+# A profile's first torque may differ from the arm's by this much (N m, solver round-off); the
+# arm's torque is then set to it.
+PROFILE_TORQUE_ATOL = 1e-6
+_NS_PER_S = 1_000_000_000
+# Real time: a simulation this far behind the wall clock (s) restarts its pacing instead of
+# publishing a burst to catch up.
+_MAX_LAG = 0.1
+
+PARAMETERS = [
+    ParamSpec('rate', 1000.0, 'integration and publishing rate, Hz (RK4 step 1/rate)',
+              low=1.0, high=100_000.0),
+    ParamSpec('real_time', True, 'run in real time (true) or as fast as possible when '
+              'commanded (false)'),
+    ParamSpec('block_steps', 20, 'steps integrated and serialised together; in real time '
+              'also the lag of a command, in steps', low=1, high=100_000),
+    ParamSpec('idle_publish_rate', 20.0, 'as fast as possible: rate of re-publishing an idle '
+              'arm\'s state, Hz', low=0.1, high=1000.0),
+    ParamSpec('initial_position', [0.5, 1.7], 'joint angles at start, rad (the arm starts at '
+              'rest with its holding torque)', low=-2 * math.pi, high=2 * math.pi),
+    ParamSpec('gravity', [0.0, 0.0], 'gravity in the arm\'s plane, m/s^2 (Uno Fig. 7: 0 9.81)',
+              low=-100.0, high=100.0),
+    ParamSpec('payload_mass', 0.0, 'point mass held in the hand, kg', low=0.0, high=100.0),
+    ParamSpec('spring.stiffness', 0.0, 'hand spring stiffness k, N/m (0: none)',
+              low=0.0, high=1e5),
+    ParamSpec('spring.anchor', [0.0, 0.0], 'fixed end of the hand spring, m',
+              low=-10.0, high=10.0),
+    ParamSpec('limits.torque', 100.0, 'largest allowed |z_i|, N m', low=1e-6, high=1e6),
+    ParamSpec('limits.velocity', 50.0, 'largest allowed |theta_dot_i|, rad/s',
+              low=1e-6, high=1e6),
+    ParamSpec('limits.position_lower', [-2 * math.pi, -math.pi], 'smallest allowed joint '
+              'angles, rad', low=-1e3, high=1e3),
+    ParamSpec('limits.position_upper', [2 * math.pi, math.pi], 'largest allowed joint '
+              'angles, rad', low=-1e3, high=1e3),
+    ParamSpec('qos.depth', 1000, 'history depth of joint_states, hand_position and clock '
+              '(reliable)', low=1, high=1_000_000, read_only=True),
+    ParamSpec('autostart', True, 'configure and activate at start', read_only=True),
+    *arm_specs('arm', 'simulated plant'),
+]
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """
+    The simulator's parameters, checked (see :data:`PARAMETERS` for units).
+
+    Attributes
+    ----------
+    dt_ns : int
+        Integration step, ns.
+    real_time : bool
+    block_steps : int
+    idle_period : float
+        s.
+    arm : Arm
+        The plant.
+    x0 : ndarray, shape (6,)
+        Initial state (theta rad, theta_dot rad/s, z N m).
+    limits : PlantLimits
+    depth : int
+    autostart : bool
+
+    """
+
+    dt_ns: int
+    real_time: bool
+    block_steps: int
+    idle_period: float
+    arm: Arm
+    x0: np.ndarray
+    limits: PlantLimits
+    depth: int
+    autostart: bool
+
+    @property
+    def dt(self):
+        """Integration step, s."""
+        return self.dt_ns / _NS_PER_S
+
+
+def _pair(vals, name):
+    value = [float(v) for v in vals[name]]
+    if len(value) != 2:
+        raise ValueError(f'{name} must have 2 entries, got {len(value)}')
+    return np.array(value)
+
+
+def config_from_values(vals):
+    """
+    Build a :class:`SimConfig` from parameter values.
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter.
+
+    """
+    params: ArmParams = arm_params_from(vals, 'arm')
+    stiffness = float(vals['spring.stiffness'])
+    spring = Spring(stiffness, _pair(vals, 'spring.anchor')) if stiffness > 0 else None
+    arm = Arm(params, gravity=_pair(vals, 'gravity'),
+              payload_mass=float(vals['payload_mass']), hand_force=spring)
+    lower = _pair(vals, 'limits.position_lower')
+    upper = _pair(vals, 'limits.position_upper')
+    if np.any(lower >= upper):
+        raise ValueError(f'limits.position_lower {lower.tolist()} must be below '
+                         f'limits.position_upper {upper.tolist()}')
+    limits = PlantLimits(torque=float(vals['limits.torque']),
+                         velocity=float(vals['limits.velocity']),
+                         position_lower=lower, position_upper=upper)
+    q0 = _pair(vals, 'initial_position')
+    if np.any(q0 < lower) or np.any(q0 > upper):
+        raise ValueError(f'initial_position {q0.tolist()} must lie within the position limits')
+    z0 = arm.holding_torque(q0)
+    if np.any(np.abs(z0) > limits.torque):
+        raise ValueError(f'initial_position {q0.tolist()} needs a holding torque '
+                         f'{z0.tolist()} N m beyond limits.torque')
+    dt_ns = int(round(_NS_PER_S / float(vals['rate'])))
+    return SimConfig(dt_ns=dt_ns, real_time=bool(vals['real_time']),
+                     block_steps=int(vals['block_steps']),
+                     idle_period=1.0 / float(vals['idle_publish_rate']), arm=arm,
+                     x0=np.concatenate([q0, np.zeros(2), z0]), limits=limits,
+                     depth=int(vals['qos.depth']), autostart=bool(vals['autostart']))
+
+
+class _Rollout:
+    """A torque profile being played: its grid, progress and the states it went through."""
+
+    def __init__(self, rollout_id, t_ns, z):
+        self.id = rollout_id
+        self.t_ns = t_ns          # (N,) int64, from the rollout's start
+        self.z = z                # (N, 2) N m
+        self.k = 0                # index of the last sample reached
+        self.start_ns = 0         # simulation time of sample 0
+        self.states = []          # blocks of (m, 6) states, sample 0 first
+        self.published = 0        # joint_states published for this rollout
+
+
+class ArmSimNode(LifecycleNode):
+    """
+    The arm simulator (see the module docstring for its interface).
+
+    Parameters
+    ----------
+    **kwargs
+        Passed to :class:`rclpy.lifecycle.LifecycleNode`.
+
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        declare(self, PARAMETERS)
+        self._config = config_from_values(values(self, PARAMETERS))
+        install_validation(self, PARAMETERS, config_from_values, self._set_config)
+        self._thread = None
+        self._commands = queue.Queue()
+        self._entities = []
+        # Simulation state, owned by the simulation thread once it runs.
+        self._x = self._config.x0.copy()
+        self._t_ns = 0
+        self._halted = ''
+        self._setpoint = None
+        self._rollout = None
+
+    @property
+    def config(self):
+        """Return the parameters as a :class:`SimConfig` (the active one is set at configure)."""
+        return self._config
+
+    def _set_config(self, config):
+        self._config = config
+        self.get_logger().info('parameters changed; they take effect at the next configure')
+
+    # ================================================================ lifecycle
+    def on_configure(self, state):
+        """Read the parameters and create the publishers, subscriptions and service."""
+        try:
+            self._active_config = config_from_values(values(self, PARAMETERS))
+        except ValueError as error:
+            self.get_logger().error(f'cannot configure: {error}')
+            return TransitionCallbackReturn.FAILURE
+        cfg = self._active_config
+        self._x = cfg.x0.copy()
+        self._t_ns = 0
+        self._halted = ''
+        self._setpoint = None
+        self._rollout = None
+        self._commands = queue.Queue()
+        stream = QoSProfile(depth=cfg.depth, reliability=ReliabilityPolicy.RELIABLE)
+        overrides = QoSOverridingOptions.with_default_policies()
+        self._js_pub = self.create_lifecycle_publisher(
+            JointState, 'joint_states', stream, qos_overriding_options=overrides)
+        self._hand_pub = self.create_lifecycle_publisher(
+            PointStamped, 'hand_position', stream, qos_overriding_options=overrides)
+        self._clock_pub = self.create_lifecycle_publisher(Clock, '/clock', stream)
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self._executed_pub = self.create_lifecycle_publisher(
+            JointTrajectory, 'executed_trajectory', reliable)
+        self._status_pub = self.create_lifecycle_publisher(
+            RolloutStatus, 'rollout_status', QoSProfile(depth=100,
+                                                        reliability=ReliabilityPolicy.RELIABLE))
+        self._entities = [
+            self.create_subscription(JointTrajectory, 'torque_profile', self._on_profile,
+                                     QoSProfile(depth=10,
+                                                reliability=ReliabilityPolicy.RELIABLE),
+                                     raw=True),
+            self.create_subscription(JointState, 'torque_command', self._on_setpoint, 10),
+            self.create_service(ResetArm, 'reset', self._on_reset),
+        ]
+        self._encoders = {}
+        self.get_logger().info(
+            f'configured: {1e9 / cfg.dt_ns:g} Hz, '
+            f'{"real time" if cfg.real_time else "as fast as possible"}')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state):
+        """Start the simulation thread (publishers are enabled by the base class)."""
+        result = super().on_activate(state)
+        self._running = True
+        self._thread = threading.Thread(target=self._run, name='arm-sim', daemon=True)
+        self._thread.start()
+        return result
+
+    def on_deactivate(self, state):
+        """Stop the simulation thread, preempting a rollout in progress."""
+        self._stop_thread()
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state):
+        """Destroy what on_configure created."""
+        self._destroy_entities()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state):
+        """Stop and destroy everything."""
+        self._stop_thread()
+        self._destroy_entities()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _destroy_entities(self):
+        for entity in self._entities:
+            if hasattr(entity, 'srv_type'):
+                self.destroy_service(entity)
+            else:
+                self.destroy_subscription(entity)
+        self._entities = []
+        for name in ('_js_pub', '_hand_pub', '_clock_pub', '_executed_pub', '_status_pub'):
+            pub = getattr(self, name, None)
+            if pub is not None:
+                self.destroy_lifecycle_publisher(pub)
+                setattr(self, name, None)
+
+    def _stop_thread(self):
+        thread, self._thread = self._thread, None
+        if thread is None:
+            return
+        self._running = False
+        self._commands.put(('stop', None, None))
+        thread.join(timeout=2.0)
+
+    # ================================================================ callbacks
+    def _on_profile(self, data):
+        try:
+            traj = convert.decode_joint_trajectory(data)
+        except ValueError:
+            # Points with differing field lengths: fall back to rclpy's decoder.
+            from rclpy.serialization import deserialize_message
+            try:
+                traj = convert.trajectory_arrays(deserialize_message(data, JointTrajectory))
+            except ValueError as error:
+                self._commands.put(('bad_profile', ('', str(error)), None))
+                return
+        self._commands.put(('profile', traj, None))
+
+    def _on_setpoint(self, msg):
+        try:
+            _, _, z = convert.joint_state_arrays(msg, require=('effort',))
+        except ValueError as error:
+            self.get_logger().warn(f'ignoring torque_command: {error}')
+            return
+        self._commands.put(('setpoint', z, None))
+
+    def _on_reset(self, request, response):
+        if self._thread is None:
+            response.success = False
+            response.message = 'the simulator is not active'
+            return response
+        reply = {}
+        done = threading.Event()
+        self._commands.put(('reset', request, (reply, done)))
+        if not done.wait(2.0):
+            response.success, response.message = False, 'the simulator did not answer in 2 s'
+            return response
+        response.success, response.message = reply['success'], reply['message']
+        return response
+
+    # ================================================================ simulation thread
+    def _run(self):
+        cfg = self._active_config
+        self._wall0 = None
+        self._publish_block(self._x[None], [self._t_ns], '')
+        try:
+            while self._running:
+                self._loop_once(cfg)
+        except Exception as error:  # noqa: B902 - the thread must report, not vanish
+            # Publishing fails once the context shuts down (SIGINT): that is a normal end.
+            if self._running and self.context.ok():
+                self.get_logger().error(f'simulation thread failed: {error!r}')
+            self._running = False
+
+    def _loop_once(self, cfg):
+        advancing = self._rollout is not None or (cfg.real_time and not self._halted)
+        timeout = 0.0 if advancing else cfg.idle_period
+        try:
+            command = self._commands.get(timeout=timeout) if timeout else \
+                self._commands.get_nowait()
+        except queue.Empty:
+            command = None
+        if command is not None:
+            self._handle(cfg, *command)
+            return
+        if self._rollout is not None:
+            self._advance_rollout(cfg)
+        elif advancing:
+            self._advance_idle(cfg, cfg.block_steps)
+        else:
+            # As fast as possible and idle (or halted): re-publish the state as it is.
+            self._publish_block(self._x[None], [self._t_ns], '')
+
+    def _handle(self, cfg, kind, payload, reply):
+        if kind == 'stop':
+            if self._rollout is not None:
+                self._end_rollout(RolloutStatus.STATUS_PREEMPTED, 'the simulator stopped')
+            return
+        if kind == 'reset':
+            ok, message = self._reset(cfg, payload)
+            reply[0]['success'], reply[0]['message'] = ok, message
+            reply[1].set()
+            return
+        if kind == 'setpoint':
+            if self._rollout is not None:
+                self._end_rollout(RolloutStatus.STATUS_PREEMPTED,
+                                  'preempted by a torque_command setpoint')
+            self._setpoint = payload
+            if not cfg.real_time and not self._halted:
+                self._advance_idle(cfg, 1)
+            return
+        if kind == 'bad_profile':
+            self._publish_status(payload[0], RolloutStatus.STATUS_ABORTED,
+                                 f'torque_profile rejected: {payload[1]}', 0)
+            return
+        self._start_rollout(cfg, payload)
+
+    def _reset(self, cfg, request):
+        parts = []
+        for name, current in (('position', self._x[:2]), ('velocity', self._x[2:4]),
+                              ('effort', self._x[4:])):
+            value = np.asarray(getattr(request, name), dtype=float)
+            if value.size == 0:
+                parts.append(current)
+                continue
+            if value.shape != (2,):
+                return False, f'{name} must have 2 entries (shoulder, elbow) or none, got ' \
+                    f'{value.size}'
+            if not np.all(np.isfinite(value)):
+                return False, f'{name} must be finite, got {value.tolist()}'
+            parts.append(value)
+        x = np.concatenate(parts)
+        torque, velocity, lower, upper, _ = cfg.limits.resolved(2)
+        if np.any(x[:2] < lower) or np.any(x[:2] > upper):
+            return False, f'position {x[:2].tolist()} rad is outside the position limits'
+        if np.any(np.abs(x[2:4]) > velocity):
+            return False, f'velocity {x[2:4].tolist()} rad/s exceeds limits.velocity'
+        if np.any(np.abs(x[4:]) > torque):
+            return False, f'effort {x[4:].tolist()} N m exceeds limits.torque'
+        if self._rollout is not None:
+            self._end_rollout(RolloutStatus.STATUS_PREEMPTED, 'preempted by a reset')
+        self._x = x
+        self._halted = ''
+        self._setpoint = None
+        self._wall0 = None
+        self._publish_block(self._x[None], [self._t_ns], '')
+        return True, 'reset'
+
+    def _start_rollout(self, cfg, traj):
+        rollout_id = traj.frame_id
+        if self._rollout is not None:
+            self._end_rollout(RolloutStatus.STATUS_PREEMPTED,
+                              f'preempted by torque_profile {rollout_id!r}')
+        try:
+            t_ns, z = self._profile_grid(cfg, traj)
+        except ValueError as error:
+            self._publish_status(rollout_id, RolloutStatus.STATUS_ABORTED,
+                                 f'torque_profile rejected: {error}', 0)
+            return
+        if self._halted:
+            self._publish_status(rollout_id, RolloutStatus.STATUS_ABORTED,
+                                 f'the arm is halted ({self._halted}); reset it first', 0)
+            return
+        if np.any(np.abs(z[0] - self._x[4:]) > PROFILE_TORQUE_ATOL):
+            self._publish_status(
+                rollout_id, RolloutStatus.STATUS_ABORTED,
+                f'torque_profile rejected: its first effort {z[0].tolist()} N m differs from '
+                f'the arm\'s torque {self._x[4:].tolist()} N m (z is a state: reset it first)',
+                0)
+            return
+        self._x[4:] = z[0]
+        rollout = _Rollout(rollout_id, t_ns, z)
+        rollout.start_ns = self._t_ns
+        rollout.states.append(self._x[None].copy())
+        self._rollout = rollout
+        self._setpoint = None
+        self._publish_block(self._x[None], [self._t_ns], rollout_id)
+        rollout.published += 1
+
+    def _profile_grid(self, cfg, traj):
+        """Return the step grid (ns from the start) and the torques on it, from a profile."""
+        names = traj.joint_names
+        effort = traj.effort
+        if names and list(names) != list(convert.JOINT_NAMES):
+            if sorted(names) != sorted(convert.JOINT_NAMES):
+                raise ValueError(f'joint_names must be {list(convert.JOINT_NAMES)}, got '
+                                 f'{list(names)}')
+            effort = effort[:, [list(names).index(n) for n in convert.JOINT_NAMES]]
+        if effort.shape[0] < 2 or effort.shape[1] != 2:
+            raise ValueError('points must give effort for both joints in at least two points, '
+                             f'got {effort.shape[0]} points of {effort.shape[1]} efforts')
+        if not np.all(np.isfinite(effort)):
+            raise ValueError('points[].effort must be finite')
+        t = traj.t - traj.t[0]
+        if np.any(np.diff(t) <= 0):
+            raise ValueError('points[].time_from_start must increase strictly')
+        end_ns = int(round(t[-1] * _NS_PER_S))
+        grid = np.arange(0, end_ns + 1, cfg.dt_ns, dtype=np.int64)
+        if end_ns - grid[-1] > cfg.dt_ns // 1000:
+            grid = np.append(grid, end_ns)
+        else:
+            grid[-1] = end_ns
+        tg = grid / _NS_PER_S
+        z = np.column_stack([np.interp(tg, t, effort[:, j]) for j in range(2)])
+        return grid, z
+
+    def _advance_rollout(self, cfg):
+        rollout = self._rollout
+        k0 = rollout.k
+        k1 = min(k0 + cfg.block_steps, rollout.t_ns.size - 1)
+        t_rel = rollout.t_ns[k0:k1 + 1]
+        res = simulate(cfg.arm, self._x, t_rel / _NS_PER_S, rollout.z[k0:k1 + 1],
+                       dt=cfg.dt, limits=cfg.limits)
+        states = res.states[1:]
+        valid = states if res.success else states[np.all(np.isfinite(states), axis=1)]
+        stamps = rollout.start_ns + t_rel[1:1 + valid.shape[0]]
+        if valid.shape[0]:
+            self._x = valid[-1].copy()
+            self._t_ns = int(stamps[-1])
+            rollout.states.append(valid)
+            self._publish_block(valid, stamps, rollout.id)
+            rollout.published += valid.shape[0]
+        rollout.k = k0 + valid.shape[0]
+        if not res.success:
+            self._halted = res.message
+            self._end_rollout(RolloutStatus.STATUS_ABORTED,
+                              f'{res.message} at t = {res.t_fail:.6g} s of the profile; the '
+                              'arm is halted until a reset', executed=True)
+        elif rollout.k == rollout.t_ns.size - 1:
+            self._end_rollout(RolloutStatus.STATUS_DONE, 'profile played', executed=True)
+
+    def _advance_idle(self, cfg, steps):
+        z_now = self._x[4:].copy()
+        target = z_now if self._setpoint is None else self._setpoint
+        t_rel = np.arange(steps + 1, dtype=np.int64) * cfg.dt_ns
+        z = np.vstack([z_now, np.repeat(target[None], steps, axis=0)])
+        res = simulate(cfg.arm, self._x, t_rel / _NS_PER_S, z, dt=cfg.dt, limits=cfg.limits)
+        states = res.states[1:]
+        valid = states if res.success else states[np.all(np.isfinite(states), axis=1)]
+        if valid.shape[0]:
+            stamps = self._t_ns + t_rel[1:1 + valid.shape[0]]
+            self._x = valid[-1].copy()
+            self._t_ns = int(stamps[-1])
+            self._publish_block(valid, stamps, '')
+        if not res.success:
+            self._halted = res.message
+            self.get_logger().error(f'{res.message}; the arm is halted until a reset')
+
+    def _end_rollout(self, status, message, executed=False):
+        rollout, self._rollout = self._rollout, None
+        if executed:
+            states = np.vstack(rollout.states)
+            t = rollout.t_ns[:states.shape[0]] / _NS_PER_S
+            self._executed_pub.publish(convert.encode_joint_trajectory(
+                t, states[:, :2], states[:, 2:4], None, states[:, 4:], frame_id=rollout.id,
+                stamp=divmod(rollout.start_ns, _NS_PER_S)))
+        self._publish_status(rollout.id, status, message, rollout.published)
+
+    def _publish_status(self, rollout_id, status, message, samples):
+        msg = RolloutStatus(rollout_id=rollout_id, status=status, message=message,
+                            samples=samples)
+        msg.stamp.sec, msg.stamp.nanosec = divmod(self._t_ns, _NS_PER_S)
+        self._status_pub.publish(msg)
+        if status == RolloutStatus.STATUS_ABORTED:
+            self.get_logger().warn(f'rollout {rollout_id!r} aborted: {message}')
+
+    def _encoders_for(self, frame_id):
+        enc = self._encoders.get(frame_id)
+        if enc is None:
+            if len(self._encoders) > 16:
+                self._encoders.clear()
+            enc = (convert.JointStateEncoder(frame_id), convert.PointStampedEncoder(frame_id),
+                   convert.ClockEncoder())
+            self._encoders[frame_id] = enc
+        return enc
+
+    def _publish_block(self, states, stamps_ns, frame_id):
+        """Publish joint_states, hand_position and clock for each state (m, 6)."""
+        stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
+        sec = (stamps_ns // _NS_PER_S).astype(np.int32)
+        nanosec = (stamps_ns % _NS_PER_S).astype(np.uint32)
+        js_enc, hand_enc, clock_enc = self._encoders_for(frame_id)
+        js = js_enc.encode_block(sec, nanosec, states[:, :2], states[:, 2:4], states[:, 4:])
+        hand = hand_enc.encode_block(sec, nanosec,
+                                     self._active_config.arm.forward_kinematics(states[:, :2]))
+        clock = clock_enc.encode_block(sec, nanosec)
+        pace = self._active_config.real_time
+        publish_js, publish_hand, publish_clock = (self._js_pub.publish,
+                                                   self._hand_pub.publish,
+                                                   self._clock_pub.publish)
+        for k in range(len(js)):
+            if pace:
+                self._pace(int(stamps_ns[k]))
+            publish_js(js[k])
+            publish_hand(hand[k])
+            publish_clock(clock[k])
+
+    def _pace(self, stamp_ns):
+        """Sleep until the wall time of simulation time `stamp_ns` (real-time mode)."""
+        now = time.monotonic()
+        if self._wall0 is None or now - (self._wall0 + (stamp_ns - self._sim0) / 1e9) > \
+                _MAX_LAG:
+            self._wall0, self._sim0 = now, stamp_ns
+            return
+        delay = self._wall0 + (stamp_ns - self._sim0) / 1e9 - now
+        if delay > 0:
+            time.sleep(delay)
+
+
+def main(argv=None):
+    """
+    Run the simulator node until SIGINT or SIGTERM.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Command line (ROS arguments included); default ``sys.argv``.
+
+    Returns
+    -------
+    int
+        0 on a clean stop, 2 on invalid parameters or a failed start-up transition.
+
+    """
+    # A shell starts background jobs with SIGINT ignored, and rclpy keeps it so; a node
+    # must still stop on SIGINT.
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    rclpy.init(args=argv)
+    node = None
+    executor = SingleThreadedExecutor()
+    try:
+        node = ArmSimNode()
+        executor.add_node(node)
+        if node.config.autostart:
+            if node.trigger_configure() != TransitionCallbackReturn.SUCCESS or \
+                    node.trigger_activate() != TransitionCallbackReturn.SUCCESS:
+                print('arm_sim_node: start-up transition failed')
+                return 2
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as error:
+        print(f'arm_sim_node: {error}')
+        return 2
+    finally:
+        if node is not None:
+            node._stop_thread()
+        executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,64 @@
+# Copyright 2026 mtc_planner developers
+# SPDX-License-Identifier: Apache-2.0
+"""The nodes' YAML configuration and the launch file, checked without running ROS."""
+
+import ast
+from importlib.metadata import entry_points
+from pathlib import Path
+
+import pytest
+import yaml
+
+from mtc_planner.ros import arm_sim, planner
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _flatten(tree, prefix=''):
+    out = {}
+    for key, value in tree.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, dict):
+            out.update(_flatten(value, name + '.'))
+        else:
+            out[name] = value
+    return out
+
+
+@pytest.mark.parametrize('module, node, path', [
+    (planner, 'planner', 'planner.yaml'), (arm_sim, 'arm_sim', 'arm_sim.yaml')])
+def test_config_files_list_every_parameter_with_its_default(module, node, path):
+    data = yaml.safe_load((ROOT / 'config' / path).read_text())
+    values = _flatten(data[node]['ros__parameters'])
+    defaults = {spec.name: spec.default for spec in module.PARAMETERS}
+    assert values.keys() == defaults.keys()
+    for name, value in values.items():
+        assert value == pytest.approx(defaults[name]) if not isinstance(value, (str, bool)) \
+            else value == defaults[name], name
+    # The documented defaults are a valid configuration.
+    module.config_from_values(values)
+
+
+def test_config_files_give_a_unit_or_a_meaning_on_every_line():
+    for path in ('planner.yaml', 'arm_sim.yaml'):
+        for line in (ROOT / 'config' / path).read_text().splitlines():
+            if ':' in line and not line.strip().startswith('#') and \
+                    not line.rstrip().endswith(':'):
+                assert '#' in line, f'{path}: {line.strip()!r} has no comment'
+
+
+def test_launch_file_compiles_and_uses_the_package_config():
+    """launch_ros has no wheel here: compile the launch file and check what it refers to."""
+    root = ROOT
+    source = (root / 'launch' / 'mtc_demo.launch.py').read_text()
+    tree = ast.parse(source)
+    compile(tree, 'mtc_demo.launch.py', 'exec')
+    functions = {f.name for f in tree.body if isinstance(f, ast.FunctionDef)}
+    assert 'generate_launch_description' in functions
+    strings = {n.value for n in ast.walk(tree) if isinstance(n, ast.Constant)
+               and isinstance(n.value, str)}
+    scripts = {e.name for e in entry_points(group='console_scripts')}
+    for executable in ('planner_node', 'arm_sim_node'):
+        assert executable in strings and executable in scripts
+    for config in ('planner.yaml', 'arm_sim.yaml'):
+        assert config in strings and (root / 'config' / config).is_file()

@@ -1,0 +1,80 @@
+# Copyright 2026 mtc_planner developers
+# SPDX-License-Identifier: Apache-2.0
+"""``mtc-demo`` as a user runs it: it finishes, and it leaves no process and no shm file behind."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+
+import pytest
+
+from mtc_planner.ros import dds_env
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    # A zombie is gone for our purpose, but the demo reaps its children anyway.
+    with open(f'/proc/{pid}/stat', encoding='ascii') as stat:
+        return stat.read().split()[2] != 'Z'
+
+
+def _stale_new_shm(before):
+    """Fast DDS shm files created since `before` that no live process uses."""
+    # dds_env's own notion of "in use" (open or mapped by a live process); files of the
+    # other ROS processes on this machine are in use and do not count.
+    in_use = dds_env._files_in_use()
+    return sorted(str(p) for p in dds_env.fastdds_shm_files() - before
+                  if str(p) not in in_use and dds_env._segment_of(p) not in in_use)
+
+
+def _run_folder(out):
+    (folder,) = list(out.iterdir())
+    return folder, json.loads((folder / 'summary.json').read_text())
+
+
+def test_demo_runs_and_cleans_up(tmp_path, ros_env):
+    before = dds_env.fastdds_shm_files()
+    proc = subprocess.run([sys.executable, '-m', 'mtc_planner.cli.demo', '--out',
+                           str(tmp_path)], env=ros_env, capture_output=True, text=True,
+                          timeout=180)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    for line in ('movement     fig3f', 'C_T', 'final error', 'plot', 'recording'):
+        assert line in proc.stdout
+    folder, summary = _run_folder(tmp_path)
+    (scenario,) = summary['scenarios']
+    assert scenario['final_hand_error'] < 1e-3 and scenario['max_path_deviation'] < 1e-3
+    assert (folder / 'paths.png').stat().st_size > 0
+    assert summary['recording'] and (folder / 'bag' / 'metadata.yaml').exists()
+    assert {s['by'] for s in summary['stopped'].values()} == {'SIGINT'}
+    assert all(s['returncode'] == 0 for s in summary['stopped'].values())
+    assert not [n for n, s in summary['stopped'].items() if _alive(s['pid'])]
+    assert _stale_new_shm(before) == []
+
+
+def test_ctrl_c_stops_every_child(tmp_path, ros_env):
+    before = dds_env.fastdds_shm_files()
+    proc = subprocess.Popen([sys.executable, '-m', 'mtc_planner.cli.demo', '--out',
+                             str(tmp_path)], env=ros_env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        # Interrupt while the children are starting up: the hardest moment to clean up.
+        assert 'starting the nodes' in proc.stdout.readline()
+        assert 'waiting for them on the ROS graph' in proc.stdout.readline()
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert 'interrupted' in err
+    _, summary = _run_folder(tmp_path)
+    assert set(summary['stopped']) >= {'planner', 'arm_sim'}
+    assert not [n for n, s in summary['stopped'].items() if _alive(s['pid'])]
+    assert _stale_new_shm(before) == []

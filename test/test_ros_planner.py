@@ -1,0 +1,350 @@
+# Copyright 2026 mtc_planner developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The planner node as a process, driven over DDS by other processes and by this one.
+
+One planner and one simulator (as fast as possible) serve the module's tests: answers equal to
+``mtc-plan``'s, 50 requests in order, bad requests and the next good one, the service, the
+action with feedback and cancel, the ``goal`` topic executed on the simulator, parameter
+validation; the last tests stop nodes with SIGINT and SIGTERM and check their exit codes.
+"""
+
+import json
+import math
+import re
+import signal
+import subprocess
+import sys
+
+from geometry_msgs.msg import Point, PointStamped
+from mtc_planner_msgs.action import PlanMovement
+from mtc_planner_msgs.msg import PlanRequest, PlanResult, RolloutStatus
+from mtc_planner_msgs.srv import ComputePlan
+import numpy as np
+import pytest
+import rclpy
+from rcl_interfaces.srv import SetParameters
+from rclpy.action import ActionClient
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from trajectory_msgs.msg import JointTrajectory
+
+from mtc_planner.core.arm import Arm
+from mtc_planner.ros import convert
+from mtc_planner.ros.dds_env import local_ros_env
+from rosutil import Graph, ProcessGroup
+
+pytestmark = pytest.mark.ros
+
+RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+TIMEOUT = 60.0
+
+
+class System:
+    """The module's planner and simulator processes and a node of the test process."""
+
+    def __init__(self, root):
+        self.group = ProcessGroup(root, local_ros_env())
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('planner_test', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.graph = Graph(self.node, self.executor, self.group.processes)
+        self.results = {}
+        self.order = []
+        self.node.create_subscription(PlanResult, 'plan_result', self._on_result, RELIABLE,
+                                      raw=True)
+        self.requests = self.node.create_publisher(PlanRequest, 'plan_request', RELIABLE)
+
+    def _on_result(self, data):
+        outcome = convert.decode_plan_result(data)
+        self.order.append(outcome.request_id)
+        self.results.setdefault(outcome.request_id, outcome)
+
+    def start(self, *args, **parameters):
+        """Start the planner and the simulator; wait until both serve."""
+        self.planner = self.group.start(self.group.module(
+            'mtc_planner.ros.planner', *args, **parameters), name='planner')
+        self.sim = self.group.start(self.group.module(
+            'mtc_planner.ros.arm_sim', real_time=False), name='arm_sim')
+        self.graph.wait_for_service(ComputePlan, 'compute_plan', timeout=TIMEOUT)
+        self.graph.spin_until(lambda: self.requests.get_subscription_count() > 0,
+                              'the planner on plan_request', TIMEOUT)
+        self.graph.spin_until(lambda: self.node.count_publishers('plan_result') > 0,
+                              'the planner on plan_result', TIMEOUT)
+
+    def send(self, *requests):
+        for msg in requests:
+            self.requests.publish(msg)
+
+    def wait_results(self, ids, timeout=TIMEOUT):
+        self.graph.spin_until(lambda: all(i in self.results for i in ids),
+                              f'answers to {len(ids)} requests', timeout)
+        return [self.results[i] for i in ids]
+
+    def close(self):
+        self.group.stop_all()
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture(scope='module')
+def system(tmp_path_factory):
+    system = System(tmp_path_factory.mktemp('planner'))
+    try:
+        system.start()
+        yield system
+    finally:
+        system.close()
+
+
+def request(request_id, model='min-jerk', start=(-0.175, 0.3), goal=(0.075, 0.3), duration=0.6,
+            **fields):
+    msg = PlanRequest(request_id=request_id, model=model, duration=duration, **fields)
+    msg.start.x, msg.start.y = start
+    msg.goal.x, msg.goal.y = goal
+    return msg
+
+
+# ============================================================================ answers
+CLI_CASES = {
+    'spring': ['--model', 'min-torque-change', '--start', '-0.175', '0.3', '--goal', '0.075',
+               '0.3', '--duration', '0.6', '--spring-k', '70', '--spring-anchor', '-0.034',
+               '0.253'],
+    'via': ['--model', 'min-torque-change', '--start', '0.075', '0.45', '--goal', '-0.05', '0.3',
+            '--via', '-0.0336', '0.4134', '--duration', '1.0', '--dt', '0.002'],
+    'vertical': ['--model', 'min-jerk', '--start', '0.25', '0.4', '--goal', '0.35', '-0.2',
+                 '--duration', '0.8', '--gravity', '0', '9.81', '--elbow', 'negative',
+                 '--payload', '0.3'],
+}
+
+
+def test_answers_equal_those_of_mtc_plan(system, tmp_path):
+    """mtc-request in another process gets what mtc-plan computes, to 1e-9."""
+    procs = {}
+    for name, options in CLI_CASES.items():
+        for tool in ('plan', 'request'):
+            out = tmp_path / f'{name}-{tool}.json'
+            argv = [sys.executable, '-m', f'mtc_planner.cli.{tool}', *options, '--output',
+                    str(out)]
+            if tool == 'request':
+                argv += ['--request-id', f'cli-{name}', '--timeout', '60']
+            procs[name, tool] = (subprocess.Popen(argv, env=system.group.env,
+                                                  stderr=subprocess.PIPE), out)
+    for (name, tool), (proc, out) in procs.items():
+        _, err = proc.communicate(timeout=120)
+        assert proc.returncode == 0, f'{tool} {name}: {err.decode()}'
+    for name in CLI_CASES:
+        planned = json.loads(procs[name, 'plan'][1].read_text())
+        answered = json.loads(procs[name, 'request'][1].read_text())
+        assert answered['request_id'] == f'cli-{name}' and answered['status'] == 0
+        assert answered['model'] == planned['model']
+        for key in ('hand', 'joint_positions', 'joint_velocities', 'torques', 'via_times'):
+            np.testing.assert_allclose(answered[key], planned[key], rtol=0, atol=1e-9,
+                                       err_msg=f'{name}: {key}')
+        # Times travel as (sec, nanosec) stamps: exact to the nanosecond.
+        np.testing.assert_allclose(answered['t'], planned['t'], rtol=0, atol=0.6e-9)
+        for key in ('cost_torque_change', 'cost_jerk'):
+            assert answered[key] == pytest.approx(planned[key], rel=1e-12, abs=1e-12)
+
+
+def test_fifty_requests_back_to_back_are_answered_in_order(system):
+    ids = [f'burst-{k}' for k in range(50)]
+    msgs = [request(i, model='min-torque-change' if k % 5 == 0 else 'min-jerk',
+                    goal=(0.075, 0.3 + 0.002 * k)) for k, i in enumerate(ids)]
+    first = len(system.order)
+    system.send(*msgs)
+    outcomes = system.wait_results(ids)
+    assert [i for i in system.order[first:] if i.startswith('burst-')] == ids
+    for k, outcome in enumerate(outcomes):
+        assert outcome.ok, outcome.message
+        assert outcome.model == msgs[k].model
+        np.testing.assert_allclose(outcome.hand[-1], [0.075, 0.3 + 0.002 * k], atol=1e-6)
+
+
+NAN = float('nan')
+BAD = [
+    ('unreachable', request('bad-far', goal=(0.9, 0.0)), PlanResult.STATUS_UNREACHABLE,
+     'goal .* unreachable'),
+    ('negative-duration', request('bad-duration', duration=-1.0),
+     PlanResult.STATUS_INVALID_REQUEST, 'duration must be positive'),
+    ('nan', request('bad-nan', goal=(NAN, 0.3)), PlanResult.STATUS_INVALID_REQUEST,
+     'goal.x must be finite'),
+    ('unknown-model', request('bad-model', model='min-snap'), PlanResult.STATUS_INVALID_REQUEST,
+     'model must be one of'),
+    ('unknown-method', request('bad-method', model='min-torque-change', method='newton'),
+     PlanResult.STATUS_INVALID_REQUEST, 'method'),
+]
+
+
+@pytest.mark.parametrize('case, bad, status, pattern', BAD, ids=[b[0] for b in BAD])
+def test_a_bad_request_is_answered_and_the_next_good_one_served(system, case, bad, status,
+                                                                pattern):
+    good = request(f'good-after-{case}', model='min-torque-change')
+    system.send(bad, good)
+    answer, next_answer = system.wait_results([bad.request_id, good.request_id])
+    assert answer.status == status and answer.t.size == 0
+    assert answer.cost_torque_change == 0.0
+    assert re.search(pattern, answer.message), answer.message
+    assert next_answer.ok and next_answer.t.size == 601
+    assert system.planner.running()
+
+
+def test_compute_plan_service(system):
+    response = system.graph.call(ComputePlan, 'compute_plan', ComputePlan.Request(
+        request=request('srv', model='min-torque-change', via_points=[Point(x=-0.05, y=0.33)])))
+    result = response.result
+    assert result.request_id == 'srv' and result.status == PlanResult.STATUS_SUCCESS
+    outcome = convert.outcome_from_msg(result)
+    assert outcome.via_times.shape == (1,) and 0 < outcome.via_times[0] < 0.6
+    assert outcome.iterations >= 1
+    # The service's answer is also published, like every answer.
+    assert system.wait_results(['srv'])[0].ok
+
+
+def _action_client(system):
+    client = ActionClient(system.node, PlanMovement, 'plan_movement')
+    system.graph.spin_until(client.server_is_ready, 'the plan_movement action', TIMEOUT)
+    return client
+
+
+def test_action_reports_feedback_and_its_result(system):
+    client = _action_client(system)
+    feedback = []
+    goal_future = client.send_goal_async(
+        PlanMovement.Goal(request=request('action', model='min-torque-change')),
+        feedback_callback=lambda msg: feedback.append(msg.feedback))
+    handle = system.graph.spin_until(lambda: goal_future.done() and goal_future.result(),
+                                     'the goal to be accepted')
+    result_future = handle.get_result_async()
+    system.graph.spin_until(result_future.done, 'the action result')
+    assert result_future.result().status == 4  # GoalStatus.STATUS_SUCCEEDED
+    result = result_future.result().result.result
+    assert result.status == PlanResult.STATUS_SUCCESS and result.iterations >= 1
+    system.graph.spin_until(lambda: len(feedback) >= 2, 'feedback')
+    residuals = [f.residual for f in feedback]
+    assert [f.iteration for f in feedback] == list(range(len(feedback)))
+    assert all(math.isfinite(r) for r in residuals) and residuals[-1] < residuals[0]
+    client.destroy()
+
+
+def test_action_cancelled_while_queued(system):
+    client = _action_client(system)
+    # Requests ahead of the goal keep it queued long enough for the cancel to arrive first.
+    ahead = [request(f'ahead-{k}', model='min-torque-change', duration=1.0) for k in range(30)]
+    system.send(*ahead)
+    goal_future = client.send_goal_async(
+        PlanMovement.Goal(request=request('to-cancel', model='min-torque-change')))
+    handle = system.graph.spin_until(lambda: goal_future.done() and goal_future.result(),
+                                     'the goal to be accepted')
+    cancel_future = handle.cancel_goal_async()
+    system.graph.spin_until(cancel_future.done, 'the cancel answer')
+    result_future = handle.get_result_async()
+    system.graph.spin_until(result_future.done, 'the action result')
+    assert result_future.result().status == 5  # GoalStatus.STATUS_CANCELED
+    result = result_future.result().result.result
+    assert result.status == PlanResult.STATUS_CANCELLED and 'cancelled' in result.message
+    assert all(o.ok for o in system.wait_results([m.request_id for m in ahead]))
+    client.destroy()
+
+
+def test_goal_topic_plans_from_the_current_posture_and_runs_on_the_simulator(system):
+    statuses = []
+    system.node.create_subscription(RolloutStatus, 'rollout_status', statuses.append, RELIABLE)
+    latest = []
+    system.node.create_subscription(
+        JointTrajectory, 'planned_trajectory', latest.append,
+        QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                   durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    goal_pub = system.node.create_publisher(PointStamped, 'goal', 10)
+    system.graph.spin_until(lambda: goal_pub.get_subscription_count() > 0, 'planner on goal')
+    system.graph.wait_for_publishers('joint_states')
+    system.graph.spin_until(lambda: system.node.count_publishers('rollout_status') > 0,
+                            'the simulator on rollout_status')
+    target = (0.075, 0.45)
+    sent = []
+
+    def posted_and_done():
+        # Until the planner has heard the arm's joint_states, a goal is refused (status
+        # invalid request, "posture is unknown"); post it again then.
+        done = [s for s in statuses if s.rollout_id in sent]
+        if done:
+            return done[0]
+        if not sent or (sent[-1] in system.results and not system.results[sent[-1]].ok):
+            sent.append(f'goal-{len(sent) + 1}')
+            goal_pub.publish(PointStamped(point=Point(x=target[0], y=target[1])))
+        return None
+
+    status = system.graph.spin_until(posted_and_done, 'the goal to be played', TIMEOUT)
+    assert status.status == RolloutStatus.STATUS_DONE, status.message
+    outcome = system.results[status.rollout_id]
+    assert outcome.ok and outcome.model == 'min-torque-change'
+    assert outcome.t[-1] == pytest.approx(0.5)  # the planner's default duration
+    assert status.samples == outcome.t.size
+    # It started from the simulator's initial posture (parameter initial_position).
+    np.testing.assert_allclose(outcome.q[0], [0.5, 1.7], atol=1e-12)
+    np.testing.assert_allclose(outcome.hand[-1], target, atol=1e-6)
+    system.graph.spin_until(lambda: latest and latest[-1].header.frame_id == status.rollout_id,
+                            'the latest plan on planned_trajectory')
+    final = Arm().forward_kinematics(np.array(latest[-1].points[-1].positions))
+    np.testing.assert_allclose(final, target, atol=1e-6)
+
+
+# ============================================================================ parameters
+def _set(system, *params):
+    response = system.graph.call(SetParameters, 'planner/set_parameters',
+                                 SetParameters.Request(
+                                     parameters=[p.to_parameter_msg() for p in params]))
+    return response.results
+
+
+@pytest.mark.parametrize('params, reason', [
+    ([Parameter('duration', value=-1.0)], ''),
+    ([Parameter('model', value='min-snap')], 'model must be one of'),
+    ([Parameter('method', value='newton')], 'method must be one of'),
+    ([Parameter('arm.mass', value=[1.0])], 'arm.mass must have 2 entries'),
+    ([Parameter('arm.length', value=[0.0, 0.35])], 'arm.length must be positive'),
+    ([Parameter('arm.inertia', value=[0.001, 0.1])], 'arm.inertia'),
+    ([Parameter('sample_period', value=0.9)], 'sample_period'),
+    ([Parameter('qos.result_depth', value=5)], ''),
+], ids=['range', 'model', 'method', 'arm-length', 'zero-length', 'parallel-axis',
+        'period-above-duration', 'read-only'])
+def test_parameter_validation_rejects_bad_values(system, params, reason):
+    results = _set(system, *params)
+    assert not results[0].successful
+    assert reason in results[0].reason
+
+
+def test_a_valid_parameter_change_applies_to_the_next_request(system):
+    assert _set(system, Parameter('duration', value=0.7))[0].successful
+    try:
+        system.send(request('default-duration', duration=0.0))
+        outcome = system.wait_results(['default-duration'])[0]
+        assert outcome.ok and outcome.t[-1] == pytest.approx(0.7)
+    finally:
+        assert _set(system, Parameter('duration', value=0.5))[0].successful
+
+
+# ============================================================================ signals
+def test_nodes_exit_cleanly_on_sigint_and_sigterm(system, tmp_path):
+    """Each node stops within 2 s with exit code 0, on SIGINT and on SIGTERM."""
+    extra = ProcessGroup(tmp_path, system.group.env)
+    namespace = ['--ros-args', '-r', '__ns:=/extra']
+    try:
+        planner = extra.start(extra.module('mtc_planner.ros.planner', *namespace),
+                              name='planner2')
+        sim = extra.start(extra.module('mtc_planner.ros.arm_sim', *namespace, real_time=True),
+                          name='arm_sim2')
+        graph = Graph(system.node, system.executor, extra.processes)
+        # Relative names resolve in the namespace: these are the second pair's interfaces.
+        graph.wait_for_service(ComputePlan, '/extra/compute_plan', timeout=TIMEOUT)
+        graph.wait_for_publishers('/extra/joint_states', timeout=TIMEOUT)
+        for proc, signum in ((system.planner, signal.SIGINT), (system.sim, signal.SIGTERM),
+                             (planner, signal.SIGTERM), (sim, signal.SIGINT)):
+            assert proc.stop(signum, timeout=2.0) == 0, proc.describe()
+    finally:
+        extra.stop_all()
