@@ -130,9 +130,12 @@ def _check_timing(received, expected, rate=1.0):
         f'{np.round(errors / 1e6, 2).tolist()}')
 
 
+# --delay: the replay starts once it sees the listener's subscriptions; the listener's side of
+# that discovery can lag on a loaded machine, and messages sent before it completes arrive in a
+# late burst, so the first message waits a second more.
 def _replay(ros_processes, bag, *options):
     return ros_processes.start([sys.executable, '-m', 'mtc_planner.cli.replay', str(bag),
-                                '--wait-for-subscribers', '--delay', '0.3', *options],
+                                '--wait-for-subscribers', '--delay', '1.0', *options],
                                name='replay', preexec_fn=real_time_priority)
 
 
