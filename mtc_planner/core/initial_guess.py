@@ -6,11 +6,13 @@ Initial guesses for the torque-change solvers, derived from the minimum-jerk mov
 No hand tuning: the guess is the minimum-jerk trajectory of the same movement (Flash & Hogan
 1985, via :mod:`~mtc_planner.core.minjerk`) and the costate that would make it optimal.
 
-* Reference joint trajectory. ``'hand'``: the minimum-jerk hand path mapped to joint space by
-  inverse kinematics (two-link arms; qd = J^-1 v, qdd = J^-1 (a - Jdot qd)). ``'joint'``: a
-  minimum-jerk quintic spline in joint space through the via postures (any n; used when the
-  hand path comes near a kinematic singularity, where the 'hand' mapping has unbounded joint
-  accelerations). Via passage times are the minimum-jerk optimal times in both.
+* Reference joint trajectory. ``'joint'`` (the default): a minimum-jerk quintic spline in
+  joint space through the via postures (any n). ``'hand'``: the minimum-jerk hand path mapped
+  to joint space by inverse kinematics (two-link arms; qd = J^-1 v, qdd = J^-1 (a - Jdot qd)),
+  which fails where the hand path leaves the workspace and has unbounded joint accelerations
+  near the stretched arm; on the paper's movements it needs about as many Newton iterations
+  as 'joint', and more in the vertical plane. Via passage times are the minimum-jerk optimal
+  times in both.
 * Costate. Along any trajectory, the optimality conditions of eq. 5.6 other than the last one
   determine the costate from the torque z(t) = inverse dynamics of the trajectory::
 
@@ -37,17 +39,11 @@ from mtc_planner.core.problem import MovementProblem
 __all__ = ['REFERENCES', 'Reference', 'reference_trajectory', 'costate_along',
            'via_jump_multiplier']
 
-REFERENCES = ('auto', 'hand', 'joint')
+REFERENCES = ('joint', 'hand')
 
-# |sin(theta_2)| below which the hand-to-joint mapping counts as near-singular ('auto' then
-# uses the joint-space reference): there the joint accelerations of a straight hand path
-# grow like 1 / sin(theta_2).
-_SINGULAR_SIN = 0.05
 # Stencil spacing as a fraction of the movement time, s / s: small against the time scale of
 # the movement, large enough that the third derivative is not swamped by round-off.
 _STENCIL_FRACTION = 2e-3
-# Number of points per phase used to check the 'hand' reference for singularity.
-_SINGULARITY_PROBES = 64
 
 
 def _fd_weights(offsets: np.ndarray, orders=(1, 2, 3)) -> np.ndarray:
@@ -175,6 +171,8 @@ def _spline_eval(spline, t: np.ndarray, nu: int) -> np.ndarray:
 def _via_postures(problem: MovementProblem, via_times: np.ndarray) -> np.ndarray:
     """Return joint postures at the via points, shape (m, n)."""
     arm = problem.arm
+    if problem.n_via == 0:
+        return np.zeros((0, problem.n))
     if problem.n == 2:
         q = arm.inverse_kinematics(problem.via, elbow=problem.elbow)
         q[:, 0] = problem.q0[0] + np.angle(np.exp(1j * (q[:, 0] - problem.q0[0])))
@@ -191,7 +189,7 @@ def _via_postures(problem: MovementProblem, via_times: np.ndarray) -> np.ndarray
     return q
 
 
-def reference_trajectory(problem: MovementProblem, kind: str = 'auto') -> Reference:
+def reference_trajectory(problem: MovementProblem, kind: str = 'joint') -> Reference:
     """
     Return the minimum-jerk reference of ``problem`` in joint space.
 
@@ -199,9 +197,8 @@ def reference_trajectory(problem: MovementProblem, kind: str = 'auto') -> Refere
     ----------
     problem : MovementProblem
         The movement.
-    kind : {'auto', 'hand', 'joint'}
-        'auto' is 'hand' for two-link arms whose minimum-jerk hand path stays away from the
-        stretched and folded postures (|sin theta_2| >= 0.05), 'joint' otherwise.
+    kind : {'joint', 'hand'}
+        See the module docstring.
 
     Returns
     -------
@@ -211,16 +208,12 @@ def reference_trajectory(problem: MovementProblem, kind: str = 'auto') -> Refere
     if kind not in REFERENCES:
         raise ValueError(f'reference must be one of {REFERENCES}, got {kind!r}')
     T = problem.duration
-    hand = minimum_jerk(problem.hand_start, problem.hand_goal, T,
-                        via=problem.via if problem.n_via else None, dt=None)
-    via_times = np.array(hand.via_times, dtype=float)
-    if kind == 'auto':
-        kind = 'joint'
-        if problem.n == 2:
-            probe = np.linspace(0.0, T, _SINGULARITY_PROBES)
-            q = problem.arm.inverse_kinematics(hand.spline(probe), elbow=problem.elbow)
-            if np.min(np.abs(np.sin(q[:, 1]))) >= _SINGULAR_SIN:
-                kind = 'hand'
+    if kind == 'hand' or problem.n_via:
+        hand = minimum_jerk(problem.hand_start, problem.hand_goal, T,
+                            via=problem.via if problem.n_via else None, dt=None)
+        via_times = np.array(hand.via_times, dtype=float)
+    else:
+        via_times = np.zeros(0)
     if kind == 'hand':
         if problem.n != 2:
             raise ValueError(f"reference 'hand' needs a two-link arm, this one has n={problem.n}")

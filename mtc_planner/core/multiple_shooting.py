@@ -27,9 +27,13 @@ multiple shooting with a globalised Newton method:
 * **Newton step.** Segment sensitivities by forward differences, all integrated in one batch;
   the linear system is condensed (eliminating the node states forward in time) to a system
   in psi(0), nu and t_v only, which is the exact Newton step of the full system.
-* **Globalisation.** Backtracking line search on the merit function |R|^2 / 2 of the
-  residuals scaled per variable group; the trial point's sensitivities are integrated
-  together with it, so an accepted full step costs one batch.
+* **Globalisation.** The error-oriented damping strategy of Deuflhard (NLEQ-ERR; P. Deuflhard,
+  Newton Methods for Nonlinear Problems, Springer 2004, section 3.3): a damped step
+  x + lam dx is accepted when the simplified Newton correction -J(x)^-1 F(x + lam dx) is
+  smaller than dx (scaled root-mean-square norm), and lam is predicted from the observed
+  nonlinearity. It is affine invariant, so the badly scaled residuals of the state-costate
+  system do not mislead it as a residual-norm line search can. When a full step is tried its
+  sensitivities are integrated together with it, so an accepted full step costs one batch.
 
 The initial guess is the minimum-jerk movement and its costate
 (:mod:`~mtc_planner.core.initial_guess`).
@@ -54,9 +58,14 @@ __all__ = ['MultipleShooting', 'Layout']
 
 # Relative forward-difference step for the segment sensitivities: about sqrt(machine eps).
 _FD_STEP = 1.5e-8
-# Armijo constant of the line search and its smallest step.
-_ARMIJO = 1e-4
-_MIN_STEP = 1e-4
+# Largest product of the step and the fastest rate of the linearised arm: with DOP853 this
+# keeps the relative accuracy near 1e-6 (the paper's arm has rates of 1.5 to 10 /s, so its
+# steps are max_step; a light, viscous third link of 0.003 kg m^2 has 27 /s).
+_STEP_RATE = 1.0
+# Central-difference step of that linearisation (rad, rad/s).
+_RATE_FD_STEP = 1e-6
+# Smallest damping factor of the Newton step before the solver gives up.
+_MIN_DAMPING = 1e-4
 # A phase may shrink by at most this factor per Newton step (keeps via times ordered).
 _MAX_PHASE_SHRINK = 0.5
 # Floors of the variable-group scales, relative to the largest scale of the same kind, so a
@@ -164,7 +173,8 @@ class MultipleShooting:
         Fixed-step scheme (see :mod:`~mtc_planner.core.tableaus`).
     max_step : float
         Largest integration step, s. The default 0.1 s gives about 1e-6 relative accuracy
-        in the costate with DOP853 on the paper's movements.
+        in the costate with DOP853 on the paper's movements; the step is also kept below
+        1 / (fastest rate of the arm's linearised dynamics at the ends).
     min_steps : int
         Fewest integration steps per phase.
     steps_per_segment : int or None
@@ -172,7 +182,7 @@ class MultipleShooting:
         advance together, one vectorised step) and 2 for numba.
     backend : {'auto', 'numba', 'numpy'}
         Kernel implementation (:func:`~mtc_planner.core.hamiltonian.make_kernels`).
-    reference : {'auto', 'hand', 'joint'}
+    reference : {'joint', 'hand'}
         Minimum-jerk reference of the initial guess (:mod:`~mtc_planner.core.initial_guess`).
     tol : float
         Convergence threshold on the largest scaled residual (residuals divided by the
@@ -186,7 +196,7 @@ class MultipleShooting:
 
     def __init__(self, problem: MovementProblem, *, integrator: str = 'dop853',
                  max_step: float = 0.1, min_steps: int = 3, steps_per_segment=None,
-                 backend: str = 'auto', reference: str = 'auto', tol: float = 1e-9,
+                 backend: str = 'auto', reference: str = 'joint', tol: float = 1e-9,
                  maxiter: int = 50):
         """Validate the options and build the mesh, the kernels and the initial guess."""
         if not isinstance(problem, MovementProblem):
@@ -224,7 +234,8 @@ class MultipleShooting:
         prob, n = self.problem, self.problem.n
         ref = reference_trajectory(prob, self.reference_kind)
         bounds = np.concatenate([[0.0], ref.via_times, [prob.duration]])
-        phase_steps = [max(self.min_steps, int(np.ceil(d / self.max_step - 1e-9)))
+        step = min(self.max_step, _STEP_RATE / self._rate())
+        phase_steps = [max(self.min_steps, int(np.ceil(d / step - 1e-9)))
                        for d in np.diff(bounds)]
         lay = Layout.build(n, phase_steps, self.steps_per_segment)
         self.layout, self.reference = lay, ref
@@ -257,6 +268,33 @@ class MultipleShooting:
             w[lay.nu(v)] = via_jump_multiplier(prob.arm, right[idx.theta(n)], jump)
             w[lay.via_time(v)] = ref.via_times[v]
         return w
+
+    def _rate(self) -> float:
+        """
+        Return the fastest rate of the arm's linearised dynamics at the two ends, 1/s.
+
+        The eigenvalues of d(theta, theta_dot)/dt with respect to (theta, theta_dot) at rest
+        (viscosity, gravity and spring stiffness over the inertia); the state-costate system
+        has them and their negatives, so they bound the step and the segment length.
+        """
+        n = self.problem.n
+        m = 2 * n
+        rows = []
+        for x in (self.problem.x0, self.problem.xf):
+            y = np.zeros(state_size(n))
+            y[idx.x(n)] = x
+            for j in range(m):
+                for sign in (1.0, -1.0):
+                    r = y.copy()
+                    r[j] += sign * _RATE_FD_STEP
+                    rows.append(r)
+        out = self.kernels.rhs(np.zeros(len(rows)), np.array(rows))[:, :m]
+        rate = 0.0
+        for end in range(2):
+            block = out[2 * m * end:2 * m * (end + 1)]
+            jac = (block[0::2] - block[1::2]).T / (2.0 * _RATE_FD_STEP)
+            rate = max(rate, float(np.max(np.abs(np.linalg.eigvals(jac)))))
+        return max(rate, 1e-6)
 
     def _node_times(self, bounds):
         """Return the times and stencil sides of the guess rows (segment starts, via lefts)."""
@@ -349,6 +387,8 @@ class MultipleShooting:
         lay, n, arm = self.layout, self.problem.n, self.problem.arm
         m = 6 * n
         K = lay.segments
+        if not (np.all(np.isfinite(y_end)) and np.all(np.isfinite(starts))):
+            return {'starts': starts, 'y_end': y_end, 'merit': np.inf, 'max_res': np.inf}
         defects = y_end[:K - 1, :m] - starts[1:, :m]
         jumps = {}
         for v in range(lay.n_via):
@@ -374,8 +414,15 @@ class MultipleShooting:
                 'max_res': float(np.max(np.abs(scaled))) if finite else np.inf}
 
     # ================================================================ Newton step
-    def _newton_step(self, w, ev):
-        """Return the condensed Newton step for the unknowns, or None if singular."""
+    def _newton_step(self, w, ev, res=None):
+        """
+        Return the condensed Newton step, or None if the system is singular.
+
+        The Jacobian is the one evaluated at ``w`` (``ev``, with sensitivities); the residuals
+        are those of ``res`` (default ``ev``): with the residuals of a trial point this is the
+        simplified Newton correction of the damping strategy.
+        """
+        res = ev if res is None else res
         lay, n, arm = self.layout, self.problem.n, self.problem.arm
         m = 6 * n
         K, P = lay.segments, lay.n_via
@@ -406,10 +453,10 @@ class MultipleShooting:
                 a_end[idx.psi_theta(n)] += hess @ a_end[idx.theta(n)]
                 b_end[idx.psi_theta(n)] += hess @ b_end[idx.theta(n)]
                 a_end[idx.psi_theta(n), 3 * n + 3 * v:3 * n + 3 * v + 2] += arm.jacobian(q_end).T
-            a_mat, b_vec = a_end, b_end + ev['defects'][k]
+            a_mat, b_vec = a_end, b_end + res['defects'][k]
             node_maps.append((a_mat, b_vec))
         rows = [a_end[idx.x(n)]]
-        rhs = [-(ev['terminal'] + b_end[idx.x(n)])]
+        rhs = [-(res['terminal'] + b_end[idx.x(n)])]
         for v in range(P):
             k = lay.via_node(v)
             a_k, b_k = node_maps[k]
@@ -419,11 +466,11 @@ class MultipleShooting:
             jac = arm.jacobian(q)
             jt_nu, hess = _jt_nu_and_hessian(arm, q, nu)
             rows.append(jac @ a_k[idx.theta(n)])
-            rhs.append(-(ev['via_rows'][v, :2] + jac @ b_k[idx.theta(n)]))
+            rhs.append(-(res['via_rows'][v, :2] + jac @ b_k[idx.theta(n)]))
             h_row = (hess @ qd) @ a_k[idx.theta(n)] + jt_nu @ a_k[idx.theta_dot(n)]
             h_row[3 * n + 3 * v:3 * n + 3 * v + 2] += jac @ qd
             rows.append(h_row[None, :])
-            rhs.append(np.array([-(ev['via_rows'][v, 2] + (hess @ qd) @ b_k[idx.theta(n)]
+            rhs.append(np.array([-(res['via_rows'][v, 2] + (hess @ qd) @ b_k[idx.theta(n)]
                                    + jt_nu @ b_k[idx.theta_dot(n)])]))
         mat = np.vstack(rows)
         try:
@@ -453,46 +500,72 @@ class MultipleShooting:
         return float(min(1.0, np.min(_MAX_PHASE_SHRINK * dur[shrink] / -ddur[shrink])))
 
     # ================================================================ solve
+    def _norm(self, step) -> float:
+        """Return the root-mean-square of a step of the unknowns in their scales."""
+        return float(np.sqrt(np.mean((step / self.unknown_scale) ** 2)))
+
     def solve(self) -> TorqueChangeResult:
         """Run the solver and return a :class:`~mtc_planner.core.result.TorqueChangeResult`."""
         t_start = time.perf_counter()
         self.kernels.nrhs = 0
         w = self._setup()
+        self.unknown_scale = self._unknown_scale()
         ev = self._evaluate(w, jacobian=True)
-        status, nit = Status.MAXITER, 0
-        message = ''
-        history = [{'max_residual': ev['max_res'], 'step': 0.0}]
+        status, nit, message = Status.MAXITER, 0, f'iteration limit {self.maxiter} reached'
+        history = [{'max_residual': ev['max_res'], 'damping': 0.0}]
+        step = None if not np.isfinite(ev['merit']) else self._newton_step(w, ev)
         if not np.isfinite(ev['merit']):
             status, message = Status.DIVERGED, 'the initial guess gives non-finite residuals'
-        while status == Status.MAXITER and ev['max_res'] > self.tol:
-            if nit >= self.maxiter:
-                message = f'iteration limit {self.maxiter} reached'
-                break
+        elif step is None:
+            status, message = Status.SINGULAR, 'singular Newton system'
+        lam = 1.0
+        while status == Status.MAXITER and ev['max_res'] > self.tol and nit < self.maxiter:
             nit += 1
-            step = self._newton_step(w, ev)
-            if step is None:
-                status, message = Status.SINGULAR, 'singular Newton system'
-                break
-            alpha = self._max_alpha(w, step)
+            norm_step = self._norm(step)
+            lam = min(lam, self._max_alpha(w, step))
             # Close to the solution the full step is accepted and is the last one: skip the
-            # sensitivities of the trial point.
+            # sensitivities of the trial point there; elsewhere integrate them with it.
             near = ev['max_res'] < 1e3 * np.sqrt(self.tol)
+            reduced = False
             while True:
-                trial = w + alpha * step
-                ev_t = self._evaluate(trial, jacobian=not near and alpha == 1.0)
-                if ev_t['merit'] <= (1.0 - 2.0 * _ARMIJO * alpha) * ev['merit']:
-                    break
-                if alpha <= _MIN_STEP:
-                    ev_t = None
-                    break
-                alpha *= 0.5
-            if ev_t is None:
-                status, message = Status.LINE_SEARCH, 'line search found no decrease'
+                trial = w + lam * step
+                ev_t = self._evaluate(trial, jacobian=not near and lam == 1.0)
+                simple = self._newton_step(w, ev, ev_t) if np.isfinite(ev_t['merit']) else None
+                if simple is None:
+                    theta, mu = np.inf, 0.25 * lam
+                else:
+                    norm_simple = self._norm(simple)
+                    theta = norm_simple / norm_step
+                    mu = 0.5 * norm_step * lam ** 2 / max(
+                        self._norm(simple - (1.0 - lam) * step), 1e-300)
+                if theta >= 1.0 - lam / 4.0 and ev_t['max_res'] > self.tol:
+                    lam = min(mu, 0.5 * lam)          # monotonicity test failed: damp more
+                    reduced = True
+                    if lam < _MIN_DAMPING:
+                        break
+                    continue
+                if not reduced and lam < 1.0 and min(1.0, mu) >= 4.0 * lam:
+                    lam = min(1.0, mu)                # the model trusts a larger step: retry
+                    reduced = True                    # (once)
+                    continue
+                break
+            if lam < _MIN_DAMPING:
+                status, message = Status.LINE_SEARCH, 'damping factor below its minimum'
                 break
             w = trial
             ev = ev_t if 'sens' in ev_t or ev_t['max_res'] <= self.tol else \
                 self._evaluate(w, jacobian=True)
-            history.append({'max_residual': ev['max_res'], 'step': alpha})
+            history.append({'max_residual': ev['max_res'], 'damping': lam})
+            if ev['max_res'] <= self.tol:
+                break
+            new_step = self._newton_step(w, ev)
+            if new_step is None:
+                status, message = Status.SINGULAR, 'singular Newton system'
+                break
+            # Deuflhard's prediction of the next damping factor.
+            denom = self._norm(simple - new_step) * self._norm(new_step)
+            lam = 1.0 if denom == 0.0 else min(1.0, norm_step * self._norm(simple) / denom * lam)
+            step = new_step
         if ev['max_res'] <= self.tol and np.isfinite(ev['merit']):
             status = Status.CONVERGED
             message = (f'converged: largest scaled residual {ev["max_res"]:.2e} <= '
@@ -507,10 +580,24 @@ class MultipleShooting:
             warnings.warn(f'msn: {message}', RuntimeWarning, stacklevel=2)
         return result
 
+    def _unknown_scale(self) -> np.ndarray:
+        """Return the scale of every unknown (variable-group scales, via times in t_f)."""
+        lay, n = self.layout, self.problem.n
+        scale = np.empty(lay.size)
+        scale[lay.psi0()] = self.scale[idx.psi(n)]
+        for k in range(1, lay.segments):
+            scale[lay.node(k)] = self.scale
+        length = float(np.max(self.problem.arm.effective_params.length))
+        for v in range(lay.n_via):
+            scale[lay.nu(v)] = self.scale[3 * n] / length
+            scale[lay.via_time(v)] = self.problem.duration
+        return scale
+
     def _nodes(self, w, ev) -> NodeTrajectory:
         """Return every integration step's state at the solution, phase by phase."""
         lay, n = self.layout, self.problem.n
         starts, t0, h = self._starts(w)
+        bounds = self._bounds(w)
         if np.all(lay.seg_steps == 1):
             traj = np.stack([starts, ev['y_end']], axis=1)
         else:
@@ -527,6 +614,8 @@ class MultipleShooting:
                 ts.append(t0[k] + h[k] * np.arange(rows.shape[0]))
             phases_y.append(np.concatenate(ys))
             phases_t.append(np.concatenate(ts))
+            # The phase ends exactly at the via time, where the next phase starts.
+            phases_t[-1][-1] = bounds[p + 1]
         # Accumulate the cost over the phase (each segment integrated it from zero).
         total = 0.0
         for p, y in enumerate(phases_y):
@@ -540,5 +629,4 @@ class MultipleShooting:
                 total += seg_cost[steps]
                 r += steps
             y[:, idx.cost(n)] = cum
-        return NodeTrajectory.from_phases(self.kernels, phases_t, phases_y,
-                                          self._bounds(w)[1:-1])
+        return NodeTrajectory.from_phases(self.kernels, phases_t, phases_y, bounds[1:-1])

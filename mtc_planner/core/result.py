@@ -117,6 +117,8 @@ class NodeTrajectory:
         field along the flow, d(dY/dt)/dt = [F(Y + e dY) - F(Y - e dY)] / 2e.
     via_times : ndarray, shape (m,)
         Passage times of the via points, s.
+    kernels : Kernels
+        The state-costate field of the arm (used for the accelerations of samples).
 
     """
 
@@ -125,6 +127,7 @@ class NodeTrajectory:
     dy: np.ndarray
     ddy: np.ndarray
     via_times: np.ndarray
+    kernels: Kernels
 
     @classmethod
     def from_phases(cls, kernels: Kernels, phase_t, phase_y, via_times) -> 'NodeTrajectory':
@@ -139,7 +142,8 @@ class NodeTrajectory:
         both = kernels.rhs(np.concatenate([t + e, t - e]),
                            np.concatenate([y + e * dy, y - e * dy]))
         ddy = (both[:m] - both[m:]) / (2.0 * e)
-        return cls(t=t, y=y, dy=dy, ddy=ddy, via_times=np.asarray(via_times, dtype=float))
+        return cls(t=t, y=y, dy=dy, ddy=ddy, via_times=np.asarray(via_times, dtype=float),
+                   kernels=kernels)
 
     @property
     def n(self) -> int:
@@ -163,9 +167,11 @@ class NodeTrajectory:
         Returns
         -------
         dict
-            ``q``, ``qd``, ``qdd`` (N, n) rad, rad/s, rad/s^2 and ``z``, ``zd`` (N, n) N m,
-            N m/s from septic Hermite interpolation (values and three time derivatives at the
-            nodes); ``psi`` (N, 3n) costate (quintic; at a via time its right limit).
+            ``q``, ``qd`` (N, n) rad, rad/s and ``z``, ``zd`` (N, n) N m, N m/s from septic
+            Hermite interpolation (values and three time derivatives at the nodes); ``qdd``
+            (N, n) rad/s^2 from the arm's forward dynamics at (q, qd, z), so that the inverse
+            dynamics of the samples returns z; ``psi`` (N, 3n) costate (quintic; at a via time
+            its right limit).
 
         """
         t = np.asarray(t, dtype=float)
@@ -185,12 +191,17 @@ class NodeTrajectory:
             return [self.y[r][:, cols], self.dy[r][:, cols], self.dy[r][:, cols2],
                     self.ddy[r][:, cols2]]
 
-        val, first, second = hermite(s, h, ends(i), ends(i + 1))
+        val, first, _ = hermite(s, h, ends(i), ends(i + 1))
         ps = idx.psi(n)
         psi, _, _ = hermite(s, h, [self.y[i][:, ps], self.dy[i][:, ps], self.ddy[i][:, ps]],
                             [self.y[i + 1][:, ps], self.dy[i + 1][:, ps],
                              self.ddy[i + 1][:, ps]])
-        return {'q': val[:, :n], 'qd': first[:, :n], 'qdd': second[:, :n], 'z': val[:, n:],
+        states = np.zeros((t.size, 6 * n + 1))
+        states[:, idx.theta(n)] = val[:, :n]
+        states[:, idx.theta_dot(n)] = first[:, :n]
+        states[:, idx.z(n)] = val[:, n:]
+        qdd = self.kernels.rhs(t, states)[:, idx.theta_dot(n)]
+        return {'q': val[:, :n], 'qd': first[:, :n], 'qdd': qdd, 'z': val[:, n:],
                 'zd': first[:, n:], 'psi': psi}
 
 
@@ -217,7 +228,7 @@ class TorqueChangeResult(OptimizeResult):
     torque_rates : ndarray, shape (N, n)
         dz/dt = u = psi_z, N m/s.
     costate : ndarray, shape (N, 3n)
-        psi (paper's sign convention, u = psi_z).
+        psi = (psi_theta, psi_thetadot, psi_z), the paper's sign convention (u = psi_z).
     hand, hand_velocity : ndarray, shape (N, 2)
         Hand position (m) and velocity (m/s).
     cost_torque_change : float

@@ -1,0 +1,203 @@
+# Copyright 2026 mtc_planner developers
+# SPDX-License-Identifier: Apache-2.0
+"""Tests of the state-costate kernels, the Runge-Kutta tableaus and the Hermite sampling."""
+
+import numpy as np
+import pytest
+
+from mtc_planner.core.arm import Arm, ArmParams
+from mtc_planner.core.forces import CallableForce, Spring
+from mtc_planner.core.hamiltonian import (HAVE_NUMBA, idx, KernelModel, Kernels, make_kernels,
+                                          resolve_backend)
+from mtc_planner.core.result import hermite
+from mtc_planner.core.tableaus import DOP853, RK4, TABLEAUS
+
+needs_numba = pytest.mark.skipif(not HAVE_NUMBA, reason='numba not available')
+BACKENDS = ['numpy', pytest.param('numba', marks=needs_numba)]
+
+THREE_LINK = ArmParams(mass=(0.9, 1.1, 0.4), length=(0.25, 0.35, 0.12),
+                       com=(0.11, 0.15, 0.06), inertia=(0.065, 0.1, 0.003),
+                       viscosity=(0.08, 0.08, 0.05))
+
+LINEAR_ARMS = {
+    'free': lambda: Arm(),
+    'gravity_spring_payload': lambda: Arm(gravity=(0.0, 9.81), payload_mass=0.4,
+                                          hand_force=Spring(70.0, (0.1, 0.25))),
+    'tilted_gravity': lambda: Arm(gravity=(3.0, -7.0)),
+    'three_link': lambda: Arm(THREE_LINK, gravity=(0.0, 9.81),
+                              hand_force=Spring(70.0, (0.0, 0.3))),
+}
+
+
+def _damped_force():
+    """Position- and velocity-dependent, time-varying force with analytic Jacobians."""
+    k = np.array([[60.0, 10.0], [5.0, 80.0]])
+    c = np.array([[3.0, 0.5], [0.0, 2.0]])
+    a = np.array([0.05, 0.2])
+    return CallableForce(lambda p, v, t: -k @ (p - a) - c @ v * (1.0 + 0.1 * t),
+                         jac_p=lambda p, v, t: -k, jac_v=lambda p, v, t: -c * (1.0 + 0.1 * t))
+
+
+def _random_y(rng, n, rows):
+    """Random augmented states of moderate size (angles, velocities, torques, costates)."""
+    y = np.zeros((rows, 6 * n + 1))
+    y[:, idx.theta(n)] = rng.uniform(-np.pi, np.pi, (rows, n))
+    y[:, idx.theta_dot(n)] = rng.uniform(-3.0, 3.0, (rows, n))
+    y[:, idx.z(n)] = rng.uniform(-5.0, 5.0, (rows, n))
+    y[:, idx.psi(n)] = rng.normal(0.0, 50.0, (rows, 3 * n))
+    return y
+
+
+def _reference_field(arm, t, y):
+    """Return (f, -(df/dX)^T psi, |psi_z|^2 / 2) from the Arm's own analytic Jacobian."""
+    n = arm.n
+    out = np.empty_like(y)
+    for b in range(y.shape[0]):
+        x, psi = y[b, idx.x(n)], y[b, idx.psi(n)]
+        u = psi[2 * n:]
+        jac = arm.state_jacobian(t[b], x, u)
+        out[b, idx.x(n)] = arm.state_derivative(t[b], x, u)
+        out[b, idx.psi(n)] = -jac.T @ psi
+        out[b, idx.cost(n)] = 0.5 * u @ u
+    return out
+
+
+@pytest.mark.parametrize('backend', BACKENDS)
+@pytest.mark.parametrize('name', sorted(LINEAR_ARMS))
+def test_field_matches_arm_state_jacobian(name, backend):
+    arm = LINEAR_ARMS[name]()
+    rng = np.random.default_rng(1)
+    y = _random_y(rng, arm.n, 6)
+    t = np.zeros(6)
+    got = make_kernels(arm, backend).rhs(t, y)
+    ref = _reference_field(arm, t, y)
+    np.testing.assert_allclose(got, ref, rtol=1e-11, atol=1e-9 * np.abs(ref).max())
+
+
+def test_field_with_time_dependent_callable_force():
+    arm = Arm(hand_force=_damped_force(), gravity=(0.0, 9.81))
+    rng = np.random.default_rng(2)
+    y = _random_y(rng, 2, 5)
+    t = rng.uniform(0.0, 2.0, 5)
+    kern = make_kernels(arm)
+    assert kern.backend == 'numpy'
+    ref = _reference_field(arm, t, y)
+    np.testing.assert_allclose(kern.rhs(t, y), ref, rtol=1e-10, atol=1e-9 * np.abs(ref).max())
+
+
+@pytest.mark.parametrize('name', ['free', 'gravity_spring_payload', 'three_link'])
+def test_costate_equation_against_finite_differences_of_state_equation(name):
+    # dpsi/dt = -(df/dX)^T psi with df/dX from central differences of f alone.
+    arm = LINEAR_ARMS[name]()
+    n = arm.n
+    rng = np.random.default_rng(3)
+    y = _random_y(rng, n, 3)
+    kern = make_kernels(arm, 'numpy')
+    got = kern.rhs(np.zeros(3), y)[:, idx.psi(n)]
+    for b in range(3):
+        x, psi = y[b, idx.x(n)], y[b, idx.psi(n)]
+        u = psi[2 * n:]
+        cols = []
+        for j in range(3 * n):
+            h = 1e-6 * max(1.0, abs(x[j]))
+            dx = np.zeros(3 * n)
+            dx[j] = h
+            cols.append((arm.state_derivative(0.0, x + dx, u)
+                         - arm.state_derivative(0.0, x - dx, u)) / (2 * h))
+        fd = np.stack(cols, axis=1)
+        np.testing.assert_allclose(got[b], -fd.T @ psi, rtol=1e-6,
+                                   atol=1e-6 * np.abs(psi).max())
+
+
+@needs_numba
+@pytest.mark.parametrize('tableau', [RK4, DOP853], ids=lambda t: t.name)
+@pytest.mark.parametrize('name', ['gravity_spring_payload', 'three_link'])
+def test_numba_and_numpy_integrations_agree(name, tableau):
+    arm = LINEAR_ARMS[name]()
+    rng = np.random.default_rng(4)
+    y0 = _random_y(rng, arm.n, 4) * 0.1
+    steps = np.array([3, 5, 1, 4])
+    h = np.array([0.02, 0.01, 0.04, 0.015])
+    a_end, a_traj = make_kernels(arm, 'numba').integrate(y0, 0.0, h, steps, tableau, True)
+    b_end, b_traj = make_kernels(arm, 'numpy').integrate(y0, 0.0, h, steps, tableau, True)
+    scale = 1e-11 * np.abs(b_end).max()
+    np.testing.assert_allclose(a_end, b_end, rtol=1e-10, atol=scale)
+    for row, k in enumerate(steps):
+        np.testing.assert_allclose(a_traj[row, :k + 1], b_traj[row, :k + 1], rtol=1e-10,
+                                   atol=scale)
+
+
+def test_cost_component_integrates_psi_z_squared():
+    # psi = 0 except psi_z, a free arm at rest: psi_z stays constant, c grows linearly.
+    arm = Arm()
+    y0 = np.zeros((1, 13))
+    y0[0, idx.psi_z(2)] = (3.0, -4.0)
+    y_end = make_kernels(arm, 'numpy').integrate(y0, 0.0, 0.01, 50, RK4)
+    assert y_end[0, idx.cost(2)] == pytest.approx(0.5 * 25.0 * 0.5, rel=1e-12)
+
+
+def _integrate_scalar(tableau, steps):
+    """Integrate y' = -y^2 cos(t) + y from y(0) = 1 to t = 1 with the tableau (exact: below)."""
+    h = 1.0 / steps
+    y, t = 1.0, 0.0
+    for _ in range(steps):
+        k = []
+        for i in range(tableau.stages):
+            yi = y + h * sum(tableau.a[i, j] * k[j] for j in range(i))
+            ti = t + tableau.c[i] * h
+            k.append(-yi * yi * np.cos(ti) + yi)
+        y += h * sum(tableau.b[i] * k[i] for i in range(tableau.stages))
+        t += h
+    return y
+
+
+def _exact_scalar():
+    """Solve the Bernoulli equation above: 1/y = e^-t (1 + int_0^t e^s cos s ds)."""
+    t = 1.0
+    integral = 0.5 * (np.exp(t) * (np.cos(t) + np.sin(t)) - 1.0)
+    return 1.0 / (np.exp(-t) * (1.0 + integral))
+
+
+@pytest.mark.parametrize('tableau', list(TABLEAUS.values()), ids=lambda t: t.name)
+def test_tableau_order_of_convergence(tableau):
+    exact = _exact_scalar()
+    coarse, fine = (4, 8) if tableau.order > 4 else (16, 32)
+    e1 = abs(_integrate_scalar(tableau, coarse) - exact)
+    e2 = abs(_integrate_scalar(tableau, fine) - exact)
+    assert np.log2(e1 / e2) == pytest.approx(tableau.order, abs=0.6)
+
+
+def test_tableaus_are_consistent():
+    for tab in TABLEAUS.values():
+        assert tab.b.sum() == pytest.approx(1.0, abs=1e-14)
+        np.testing.assert_allclose(tab.a.sum(axis=1), tab.c, atol=1e-14)
+
+
+@pytest.mark.parametrize('k', [3, 4])
+def test_hermite_reproduces_polynomials_of_its_degree(k):
+    rng = np.random.default_rng(5)
+    coeff = rng.normal(size=(2 * k, 3))
+    poly = [np.polynomial.Polynomial(coeff[:, j]) for j in range(3)]
+
+    def derivs(x):
+        return [np.array([[p.deriv(r)(xx) if r else p(xx) for p in poly] for xx in x])
+                for r in range(k)]
+
+    t0, t1 = np.array([0.2, 0.2]), np.array([0.5, 0.5])
+    s = np.array([0.3, 0.9])
+    val, first, second = hermite(s, t1 - t0, derivs(t0), derivs(t1))
+    x = t0 + s * (t1 - t0)
+    for r, got in enumerate((val, first, second)):
+        want = np.array([[p.deriv(r)(xx) if r else p(xx) for p in poly] for xx in x])
+        np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-10)
+
+
+def test_backend_selection_and_errors():
+    free = KernelModel.from_arm(Arm())
+    callable_force = KernelModel.from_arm(Arm(hand_force=_damped_force()))
+    assert resolve_backend('auto', free) == ('numba' if HAVE_NUMBA else 'numpy')
+    assert resolve_backend('auto', callable_force) == 'numpy'
+    with pytest.raises(ValueError, match='backend'):
+        resolve_backend('fortran', free)
+    with pytest.raises(ValueError, match='numba'):
+        Kernels(callable_force, 'numba')
