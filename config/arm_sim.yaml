@@ -3,7 +3,7 @@
 # The plant's own parameters: they may differ from the planner's on purpose (an unknown
 # payload, say). Every value here is the node's default; changes take effect at the next
 # lifecycle configure.
-arm_sim:
+/**/arm_sim:                  # the node in any namespace
   ros__parameters:
     rate: 1000.0               # Hz, RK4 step and publishing rate
     real_time: true            # true: real time; false: as fast as possible, when commanded

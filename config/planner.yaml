@@ -2,7 +2,7 @@
 # Load with:  planner_node --ros-args --params-file config/planner.yaml
 # Every value here is the node's default; each is checked when set (ranges in the node's
 # parameter descriptors: `ros2 param describe /planner <name>`).
-planner:
+/**/planner:                  # the node in any namespace
   ros__parameters:
     model: min-torque-change   # model for requests that leave it empty: min-jerk or min-torque-change
     duration: 0.5              # s, movement time for requests that give 0 (and for the goal topic)

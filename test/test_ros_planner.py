@@ -11,6 +11,7 @@ validation; the last tests stop nodes with SIGINT and SIGTERM and check their ex
 
 import json
 import math
+from pathlib import Path
 import re
 import signal
 import subprocess
@@ -23,7 +24,7 @@ from mtc_planner_msgs.srv import ComputePlan
 import numpy as np
 import pytest
 import rclpy
-from rcl_interfaces.srv import SetParameters
+from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.action import ActionClient
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -331,18 +332,32 @@ def test_a_valid_parameter_change_applies_to_the_next_request(system):
 
 # ============================================================================ signals
 def test_nodes_exit_cleanly_on_sigint_and_sigterm(system, tmp_path):
-    """Each node stops within 2 s with exit code 0, on SIGINT and on SIGTERM."""
+    """Each node stops within 2 s with exit code 0, on SIGINT and on SIGTERM.
+
+    The second pair runs in a namespace with the package's parameter files, edited.
+    """
+    config = Path(__file__).resolve().parents[1] / 'config'
+    planner_yaml, sim_yaml = tmp_path / 'planner.yaml', tmp_path / 'arm_sim.yaml'
+    planner_yaml.write_text((config / 'planner.yaml').read_text().replace(
+        'duration: 0.5 ', 'duration: 0.65'))
+    sim_yaml.write_text((config / 'arm_sim.yaml').read_text().replace(
+        'payload_mass: 0.0 ', 'payload_mass: 0.25'))
     extra = ProcessGroup(tmp_path, system.group.env)
-    namespace = ['--ros-args', '-r', '__ns:=/extra']
+    namespace = ['--ros-args', '-r', '__ns:=/extra', '--params-file']
     try:
-        planner = extra.start(extra.module('mtc_planner.ros.planner', *namespace),
-                              name='planner2')
-        sim = extra.start(extra.module('mtc_planner.ros.arm_sim', *namespace, real_time=True),
+        planner = extra.start(extra.module('mtc_planner.ros.planner', *namespace,
+                                           str(planner_yaml)), name='planner2')
+        sim = extra.start(extra.module('mtc_planner.ros.arm_sim', *namespace, str(sim_yaml)),
                           name='arm_sim2')
         graph = Graph(system.node, system.executor, extra.processes)
         # Relative names resolve in the namespace: these are the second pair's interfaces.
         graph.wait_for_service(ComputePlan, '/extra/compute_plan', timeout=TIMEOUT)
         graph.wait_for_publishers('/extra/joint_states', timeout=TIMEOUT)
+        for node, name, expected in (('planner', 'duration', 0.65),
+                                     ('arm_sim', 'payload_mass', 0.25)):
+            values = graph.call(GetParameters, f'/extra/{node}/get_parameters',
+                                GetParameters.Request(names=[name])).values
+            assert values[0].double_value == expected
         for proc, signum in ((system.planner, signal.SIGINT), (system.sim, signal.SIGTERM),
                              (planner, signal.SIGTERM), (sim, signal.SIGINT)):
             assert proc.stop(signum, timeout=2.0) == 0, proc.describe()

@@ -662,6 +662,11 @@ def main(argv=None):
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # A signal can shut the context down while the executor builds its wait set; rclpy
+        # then raises RCLError instead of ExternalShutdownException.
+        if rclpy.ok():
+            raise
     except ValueError as error:
         print(f'arm_sim_node: {error}')
         return 2

@@ -511,6 +511,11 @@ def main(argv=None):
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # A signal can shut the context down while the executor builds its wait set; rclpy
+        # then raises RCLError instead of ExternalShutdownException.
+        if rclpy.ok():
+            raise
     except ValueError as error:
         print(f'planner_node: {error}')
         return 2
