@@ -330,6 +330,19 @@ def test_a_valid_parameter_change_applies_to_the_next_request(system):
         assert _set(system, Parameter('duration', value=0.5))[0].successful
 
 
+def test_a_solve_stopped_early_is_not_converged_with_its_best_iterate(system):
+    assert _set(system, Parameter('solver.maxiter', value=1))[0].successful
+    try:
+        system.send(request('one-iteration', model='min-torque-change',
+                            start=(0.58, 0.1), goal=(-0.1, 0.4), duration=1.0))
+        outcome = system.wait_results(['one-iteration'])[0]
+    finally:
+        assert _set(system, Parameter('solver.maxiter', value=0))[0].successful
+    assert outcome.status == PlanResult.STATUS_NOT_CONVERGED, outcome.message
+    assert 'iteration limit' in outcome.message and outcome.iterations == 1
+    assert outcome.t.size == 1001 and outcome.non_finite_field() is None
+
+
 # ============================================================================ signals
 def test_nodes_exit_cleanly_on_sigint_and_sigterm(system, tmp_path):
     """Each node stops within 2 s with exit code 0, on SIGINT and on SIGTERM.

@@ -11,7 +11,9 @@ Interface (names relative to the node's namespace):
 
 - publishes ``joint_states`` (sensor_msgs/JointState: position rad, velocity rad/s, effort =
   actuator torque z N m), ``hand_position`` (geometry_msgs/PointStamped, m) and ``/clock``
-  (rosgraph_msgs/Clock) at every integration step, stamped with simulation time;
+  (rosgraph_msgs/Clock) at every integration step, stamped with simulation time; the
+  header.frame_id of joint_states and hand_position is the id of the rollout being played
+  (empty otherwise);
 - subscribes ``torque_profile`` (trajectory_msgs/JointTrajectory): a whole feed-forward
   torque profile, the points' effort giving z(t) at their time_from_start (joints shoulder,
   elbow, or unnamed in that order). It is played from the arm's state when it arrives
@@ -23,8 +25,8 @@ Interface (names relative to the node's namespace):
 - serves ``reset`` (mtc_planner_msgs/ResetArm): sets (theta, theta_dot, z); empty arrays keep
   that part of the state;
 - publishes ``executed_trajectory`` (JointTrajectory: the states the rollout went through,
-  positions, velocities and effort at every step, time from the rollout's start, frame_id =
-  rollout id) and then ``rollout_status`` (mtc_planner_msgs/RolloutStatus) when a profile
+  positions, velocities and effort at every step, time from the rollout's start, header
+  stamp = the simulation time of its start, frame_id = rollout id) and then ``rollout_status`` (mtc_planner_msgs/RolloutStatus) when a profile
   ends: done, aborted by a guard (the states are published up to the last valid one; the arm
   then stays halted there until a reset) or preempted by a reset, a setpoint or a newer
   profile.
