@@ -41,14 +41,16 @@ def _run_folder(out):
 
 def test_demo_runs_and_cleans_up(tmp_path, ros_env):
     before = dds_env.fastdds_shm_files()
+    # The learning scenarios belong to the learning controller's tests; `make demo` runs them.
     proc = subprocess.run([sys.executable, '-m', 'mtc_planner.cli.demo', '--out',
-                           str(tmp_path)], env=ros_env, capture_output=True, text=True,
-                          timeout=180)
+                           str(tmp_path), '--scenario', 'plan_and_play'], env=ros_env,
+                          capture_output=True, text=True, timeout=180)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     for line in ('movement     fig3f', 'C_T', 'final error', 'plot', 'recording'):
         assert line in proc.stdout
     folder, summary = _run_folder(tmp_path)
     (scenario,) = summary['scenarios']
+    assert scenario['scenario'] == 'plan_and_play'
     assert scenario['final_hand_error'] < 1e-3 and scenario['max_path_deviation'] < 1e-3
     assert (folder / 'paths.png').stat().st_size > 0
     assert summary['recording'] and (folder / 'bag' / 'metadata.yaml').exists()

@@ -11,9 +11,17 @@ SIGTERM, then SIGKILL and a clean-up of the shared memory a killed process leave
 happens, Ctrl-C and SIGTERM included.
 
 Scenarios are run in order from :data:`SCENARIOS`; each is a function of a :class:`Demo`
-(the running system) returning its summary lines and figures. The first one plans a minimum
-torque-change movement (``plan_movement`` action), plays the planned torques on the simulator
-from the planned initial state, and compares the planned and executed hand paths.
+(the running system) returning its figures and summary lines, and names the nodes it needs
+(a scenario whose node is not installed is skipped, and the summary says so):
+
+1. ``plan_and_play``: plan a minimum torque-change movement (``plan_movement`` action), play
+   the planned torques on the simulator from the planned initial state, compare the planned
+   and executed hand paths;
+2. ``learn`` (learning controller): learn the movement on the simulated arm, compare with
+   the plan;
+3. ``learn_unknown_payload`` (learning controller): give the simulated arm 0.5 kg more than
+   the models know (lifecycle reconfiguration), show the plan missing the goal open loop, and
+   learn the movement on the heavier arm.
 
 Everything of a run goes to ``OUT/demo-YYYYmmdd-HHMMSS/``: ``summary.json``, the plot
 ``paths.png``, the nodes' logs under ``logs/`` and the recording under ``bag/``.
@@ -24,6 +32,7 @@ Exit status: 0 when every scenario succeeded, 1 when one failed, 2 on invalid op
 
 import argparse
 import ctypes
+from dataclasses import dataclass
 import datetime
 import importlib.util
 import json
@@ -34,6 +43,7 @@ import signal
 import subprocess
 import sys
 import time
+from typing import Callable
 
 import numpy as np
 
@@ -154,6 +164,11 @@ class Demo:
         self.node = None
         self.executor = None
         self.bag_dir = None
+        self.plan = None
+        self.paths = {}
+        self.sim_payload = movement.payload_mass
+        self._rollouts = None
+        self._learning = None
 
     # ------------------------------------------------------------------ processes
     def start(self, name, module, *ros_args):
@@ -177,6 +192,8 @@ class Demo:
             self.start('recorder', 'mtc_planner.ros.recorder', '-p',
                        f'output_dir:={self.out_dir}', '-p', 'bag_name:=bag')
         self.start('planner', 'mtc_planner.ros.planner')
+        if importlib.util.find_spec('mtc_planner.ros.ilc') is not None:
+            self.start('ilc', 'mtc_planner.ros.ilc')
         self.start('arm_sim', 'mtc_planner.ros.arm_sim', '-p', 'real_time:=false',
                    '-p', f'gravity:={_floats(m.gravity)}',
                    '-p', f'payload_mass:={float(m.payload_mass)!r}',
@@ -232,9 +249,166 @@ class Demo:
 
     def call(self, client, request, what):
         """Call a service and return its response (DemoError on timeout)."""
+        self.spin_until(client.service_is_ready, f'the service for {what}')
         future = client.call_async(request)
         self.spin_until(future.done, what)
         return future.result()
+
+    @property
+    def started(self):
+        """Return the names of the nodes started."""
+        return {c.name for c in self.children}
+
+    def plant_arm(self):
+        """Return the simulated plant's model (the movement's environment, its payload)."""
+        m = self.movement
+        force = None
+        if m.spring_stiffness > 0:
+            from mtc_planner.core.forces import Spring
+            force = Spring(m.spring_stiffness, m.spring_anchor)
+        return Arm(gravity=m.gravity, payload_mass=self.sim_payload, hand_force=force)
+
+    # ------------------------------------------------------------------ the simulator
+    def _rollout_endpoints(self):
+        """Create, once, the endpoints that play a profile and hear how it went."""
+        if self._rollouts is None:
+            from mtc_planner_msgs.msg import RolloutStatus
+            from rclpy.qos import QoSProfile, ReliabilityPolicy
+            from trajectory_msgs.msg import JointTrajectory
+
+            from mtc_planner.ros import convert
+
+            reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+            got = {'executed': {}, 'status': {}}
+
+            def on_executed(data):
+                got['executed'].setdefault(convert.decode_joint_trajectory(data).frame_id,
+                                           data)
+
+            self.node.create_subscription(JointTrajectory, 'executed_trajectory', on_executed,
+                                          reliable, raw=True)
+            self.node.create_subscription(
+                RolloutStatus, 'rollout_status',
+                lambda msg: got['status'].setdefault(msg.rollout_id, msg), reliable)
+            publisher = self.node.create_publisher(JointTrajectory, 'torque_profile', reliable)
+            self._rollouts = (got, publisher)
+        return self._rollouts
+
+    def play(self, plan, rollout_id, payload=None):
+        """
+        Reset the simulator to the plan's initial state and play its torques.
+
+        Returns
+        -------
+        samples : int
+            joint_states published during the rollout.
+        hand : ndarray, shape (N, 2)
+            Executed hand path, m (the plant's kinematics).
+
+        """
+        from mtc_planner_msgs.msg import RolloutStatus
+        from mtc_planner_msgs.srv import ResetArm
+
+        from mtc_planner.ros import convert
+
+        got, publisher = self._rollout_endpoints()
+        # Matched by every subscriber on the graph (the simulator, the recorder, the learner).
+        self.spin_until(lambda: 0 < self.node.count_subscribers('torque_profile')
+                        <= publisher.get_subscription_count(), 'the simulator on torque_profile')
+        for topic in ('executed_trajectory', 'rollout_status'):
+            self.spin_until(lambda t=topic: self.node.count_publishers(t) > 0,
+                            f'the simulator on {topic}')
+        reset = self.call(self.reset_client, ResetArm.Request(
+            position=plan.q[0].tolist(), velocity=[0.0, 0.0], effort=plan.z[0].tolist()),
+            'the simulator reset')
+        if not reset.success:
+            raise DemoError(f'the simulator refused the reset: {reset.message}')
+        publisher.publish(convert.encode_joint_trajectory(
+            plan.t, plan.q, plan.qd, plan.qdd, plan.z, frame_id=rollout_id))
+        self.spin_until(lambda: rollout_id in got['status'] and rollout_id in got['executed'],
+                        f'the end of rollout {rollout_id}')
+        status = got['status'][rollout_id]
+        if status.status != RolloutStatus.STATUS_DONE:
+            raise DemoError(f'rollout {rollout_id} did not finish: {status.message}')
+        executed = convert.decode_joint_trajectory(got['executed'][rollout_id])
+        return int(status.samples), self.plant_arm().forward_kinematics(executed.positions)
+
+    def reconfigure_simulator(self, **parameters):
+        """Set simulator parameters and apply them: deactivate, clean up, configure, activate."""
+        from lifecycle_msgs.msg import Transition
+        from lifecycle_msgs.srv import ChangeState
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        client = self.node.create_client(SetParameters, 'arm_sim/set_parameters')
+        results = self.call(client, SetParameters.Request(parameters=[
+            Parameter(name, value=value).to_parameter_msg()
+            for name, value in parameters.items()]), 'the simulator parameters').results
+        refused = [r.reason for r in results if not r.successful]
+        if refused:
+            raise DemoError(f'the simulator refused {parameters}: {refused}')
+        change = self.node.create_client(ChangeState, 'arm_sim/change_state')
+        for transition in (Transition.TRANSITION_DEACTIVATE, Transition.TRANSITION_CLEANUP,
+                           Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ACTIVATE):
+            if not self.call(change, ChangeState.Request(
+                    transition=Transition(id=transition)), 'a simulator transition').success:
+                raise DemoError(f'the simulator refused lifecycle transition {transition}')
+        self.sim_payload = parameters.get('payload_mass', self.sim_payload)
+        self.spin_until(self.reset_client.service_is_ready, 'the reconfigured simulator')
+
+    # ------------------------------------------------------------------ the learner
+    def learn(self, goal_id):
+        """
+        Have the learning controller learn the movement; return its figures.
+
+        Returns
+        -------
+        dict
+            ``iterations``, ``rollouts``, ``wall_time`` (s), ``terminal_error`` (m),
+            ``cost_torque_change``, and the learned movement's ``t`` (N,) and ``hand`` (N, 2).
+
+        """
+        from mtc_planner_msgs.msg import IlcIteration
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from trajectory_msgs.msg import JointTrajectory
+
+        from mtc_planner.ros import convert
+
+        if self._learning is None:
+            reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+            got = {'iterations': [], 'learned': {}}
+            self.node.create_subscription(IlcIteration, 'ilc_iteration',
+                                          got['iterations'].append, reliable)
+            self.node.create_subscription(
+                JointTrajectory, 'learned_trajectory',
+                lambda msg: got['learned'].__setitem__(msg.header.frame_id, msg),
+                QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL))
+            from mtc_planner_msgs.msg import PlanRequest
+            publisher = self.node.create_publisher(PlanRequest, 'ilc_goal', reliable)
+            self._learning = (got, publisher)
+        got, publisher = self._learning
+        self.spin_until(lambda: publisher.get_subscription_count() > 0,
+                        'the learning controller on ilc_goal')
+        self.spin_until(lambda: self.node.count_publishers('ilc_iteration') > 0,
+                        'the learning controller on ilc_iteration')
+        publisher.publish(_request(self.movement, goal_id))
+
+        def final():
+            return next((i for i in got['iterations'] if i.goal_id == goal_id
+                         and i.state != IlcIteration.STATE_RUNNING), None)
+
+        last = self.spin_until(final, f'the learning controller to finish {goal_id}')
+        if last.state != IlcIteration.STATE_CONVERGED:
+            raise DemoError(f'learning {goal_id} did not converge: {last.message}')
+        learned = self.spin_until(lambda: got['learned'].get(goal_id),
+                                  f'the learned trajectory of {goal_id}')
+        arrays = convert.trajectory_arrays(learned)
+        return {'iterations': int(last.iteration), 'rollouts': int(last.rollouts),
+                'wall_time': float(last.wall_time),
+                'terminal_error': float(last.terminal_position_error),
+                'cost_torque_change': float(last.cost_torque_change), 't': arrays.t,
+                'hand': self.plant_arm().forward_kinematics(arrays.positions)}
 
     # ------------------------------------------------------------------ stopping
     def stop(self):
@@ -268,20 +442,20 @@ class Demo:
 
 
 # ============================================================================ scenarios
-def _plot_paths(path, planned, executed, title):
+def _plot_paths(path, paths, title):
+    """Draw hand paths and speeds: `paths` maps a label to (t (N,), hand (N, 2), style)."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 4.5))
-    ax.plot(planned['hand'][:, 0], planned['hand'][:, 1], 'k-', lw=2, label='planned')
-    ax.plot(executed['hand'][:, 0], executed['hand'][:, 1], 'r--', lw=1, label='executed')
+    for label, (t, hand, style) in paths.items():
+        ax.plot(hand[:, 0], hand[:, 1], style, lw=1.5, label=label)
+        speed = np.linalg.norm(np.gradient(hand, t, axis=0), axis=1)
+        ax2.plot(t, speed, style, lw=1.5, label=label)
     ax.set_aspect('equal', adjustable='datalim')
     ax.set(xlabel='X (m)', ylabel='Y (m)', title=title)
     ax.legend(fontsize=8)
-    for data, style, label in ((planned, 'k-', 'planned'), (executed, 'r--', 'executed')):
-        speed = np.linalg.norm(np.gradient(data['hand'], data['t'], axis=0), axis=1)
-        ax2.plot(data['t'], speed, style, label=label)
     ax2.set(xlabel='t (s)', ylabel='hand speed (m/s)', title='speed')
     ax2.legend(fontsize=8)
     fig.tight_layout()
@@ -289,100 +463,152 @@ def _plot_paths(path, planned, executed, title):
     plt.close(fig)
 
 
+def _request(movement, request_id, model='min-torque-change'):
+    """Return the PlanRequest of a movement of :data:`MOVEMENTS`."""
+    from geometry_msgs.msg import Point
+    from mtc_planner_msgs.msg import PlanRequest
+
+    m = movement
+    msg = PlanRequest(request_id=request_id, model=model, duration=m.duration, elbow=m.elbow,
+                      payload_mass=m.payload_mass, spring_stiffness=m.spring_stiffness)
+    msg.start.x, msg.start.y = m.start
+    msg.goal.x, msg.goal.y = m.goal
+    msg.via_points = [Point(x=x, y=y) for x, y in m.via]
+    msg.gravity.x, msg.gravity.y = m.gravity
+    msg.spring_anchor.x, msg.spring_anchor.y = m.spring_anchor
+    return msg
+
+
+def _movement_lines(m):
+    return [f'movement     {m.name}: {m.description}',
+            f'             ({m.start[0]:.3f}, {m.start[1]:.3f}) m -> '
+            f'({m.goal[0]:.3f}, {m.goal[1]:.3f}) m in {m.duration:g} s']
+
+
 def plan_and_play(demo):
     """
     Plan a minimum torque-change movement and play its torques on the simulator.
 
+    The plan is kept in ``demo.plan`` for the scenarios that follow.
+
     Returns
     -------
     dict
-        The scenario's figures: movement, C_T, solve time, final hand error and the largest
-        planned-to-executed hand-path distance (m), the plot's path.
+        C_T, solve time, final hand error and the largest planned-to-executed hand-path
+        distance (m), and the summary lines.
 
     """
-    from geometry_msgs.msg import Point
     from mtc_planner_msgs.action import PlanMovement
-    from mtc_planner_msgs.msg import PlanRequest, RolloutStatus
-    from mtc_planner_msgs.srv import ResetArm
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from trajectory_msgs.msg import JointTrajectory
 
     from mtc_planner.ros import convert
 
     m = demo.movement
-    request = PlanRequest(request_id=f'demo-{m.name}', model=PlanRequest.MODEL_MIN_TORQUE_CHANGE,
-                          duration=m.duration, elbow=m.elbow, payload_mass=m.payload_mass,
-                          spring_stiffness=m.spring_stiffness)
-    request.start.x, request.start.y = m.start
-    request.goal.x, request.goal.y = m.goal
-    request.via_points = [Point(x=x, y=y) for x, y in m.via]
-    request.gravity.x, request.gravity.y = m.gravity
-    request.spring_anchor.x, request.spring_anchor.y = m.spring_anchor
-    goal_future = demo.plan_client.send_goal_async(PlanMovement.Goal(request=request))
-    goal = demo.spin_until(goal_future.done, 'the planner to accept the goal') and \
-        goal_future.result()
+    goal_future = demo.plan_client.send_goal_async(
+        PlanMovement.Goal(request=_request(m, f'demo-{m.name}')))
+    goal = demo.spin_until(lambda: goal_future.done() and goal_future.result(),
+                           'the planner to accept the goal')
     result_future = goal.get_result_async()
     demo.spin_until(result_future.done, 'the plan')
     plan = convert.outcome_from_msg(result_future.result().result.result)
     if not plan.ok:
         raise DemoError(f'planning failed ({convert.STATUS_NAMES.get(plan.status)}): '
                         f'{plan.message}')
-
-    reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-    rollout_id = f'{request.request_id}-rollout'
-    got = {}
-
-    def on_executed(data):
-        if convert.decode_joint_trajectory(data).frame_id == rollout_id:
-            got.setdefault('executed', data)
-
-    def on_status(msg):
-        if msg.rollout_id == rollout_id:
-            got.setdefault('status', msg)
-
-    demo.node.create_subscription(JointTrajectory, 'executed_trajectory', on_executed,
-                                  reliable, raw=True)
-    demo.node.create_subscription(RolloutStatus, 'rollout_status', on_status,
-                                  QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
-    profile_pub = demo.node.create_publisher(JointTrajectory, 'torque_profile', reliable)
-    # Matched by every subscriber on the graph (the simulator, and the recorder if running).
-    demo.spin_until(lambda: 0 < demo.node.count_subscribers('torque_profile')
-                    <= profile_pub.get_subscription_count(), 'the simulator on torque_profile')
-    for topic in ('executed_trajectory', 'rollout_status'):
-        demo.spin_until(lambda t=topic: demo.node.count_publishers(t) > 0,
-                        f'the simulator on {topic}')
-    reset = demo.call(demo.reset_client, ResetArm.Request(
-        position=plan.q[0].tolist(), velocity=[0.0, 0.0], effort=plan.z[0].tolist()),
-        'the simulator reset')
-    if not reset.success:
-        raise DemoError(f'the simulator refused the reset: {reset.message}')
-    profile_pub.publish(convert.encode_joint_trajectory(
-        plan.t, plan.q, plan.qd, plan.qdd, plan.z, frame_id=rollout_id))
-    demo.spin_until(lambda: 'status' in got and 'executed' in got, 'the rollout to end')
-    status = got['status']
-    if status.status != RolloutStatus.STATUS_DONE:
-        raise DemoError(f'the rollout did not finish: {status.message}')
-    executed = convert.decode_joint_trajectory(got['executed'])
-    arm = Arm(gravity=m.gravity, payload_mass=m.payload_mass)
-    hand = arm.forward_kinematics(executed.positions)
-    count = min(hand.shape[0], plan.hand.shape[0])
-    deviation = float(np.max(np.linalg.norm(hand[:count] - plan.hand[:count], axis=1)))
+    demo.plan = plan
+    samples, hand = demo.play(plan, f'demo-{m.name}-rollout')
+    deviation = float(np.max(np.linalg.norm(hand - plan.hand[:hand.shape[0]], axis=1)))
     final_error = float(np.linalg.norm(hand[-1] - np.asarray(m.goal)))
-    plot = demo.out_dir / 'paths.png'
-    _plot_paths(plot, {'t': plan.t, 'hand': plan.hand},
-                {'t': executed.t, 'hand': hand},
-                f'{m.name}: planned (min torque change) and executed')
+    demo.paths['planned (min torque change)'] = (plan.t, plan.hand, 'k-')
+    demo.paths['played on the simulator'] = (plan.t[:hand.shape[0]], hand, 'r--')
     return {
-        'scenario': 'plan_and_play', 'movement': m.name, 'description': m.description,
-        'start': list(m.start), 'goal': list(m.goal), 'duration': m.duration,
-        'cost_torque_change': plan.cost_torque_change, 'solve_time': plan.solve_time,
-        'iterations': plan.iterations, 'samples': int(status.samples),
-        'final_hand_error': final_error, 'max_path_deviation': deviation, 'plot': str(plot),
+        'scenario': 'plan_and_play', 'movement': m.name, 'cost_torque_change':
+        plan.cost_torque_change, 'solve_time': plan.solve_time, 'iterations': plan.iterations,
+        'samples': samples, 'final_hand_error': final_error, 'max_path_deviation': deviation,
+        'lines': _movement_lines(m) + [
+            f'C_T          {plan.cost_torque_change:.6g} N^2 m^2/s (planned in '
+            f'{1e3 * plan.solve_time:.1f} ms, {plan.iterations} iterations)',
+            f'final error  {1e3 * final_error:.4f} mm from the goal after playing the plan on '
+            f'the simulator ({samples} samples); path within {1e3 * deviation:.4f} mm of it'],
     }
 
 
-#: Scenarios run in order; each takes the Demo and returns its summary dict.
-SCENARIOS = {'plan_and_play': plan_and_play}
+def learn(demo):
+    """
+    Learn the movement on the simulated arm with the learning controller (same plant).
+
+    Returns
+    -------
+    dict
+        Iterations, rollouts, wall time, terminal error and the largest distance between the
+        learned and the planned hand paths (m), and the summary lines.
+
+    """
+    run = demo.learn(f'demo-{demo.movement.name}-learn')
+    learned = run['hand']
+    deviation = float(np.max(np.linalg.norm(
+        learned - demo.plan.hand[:learned.shape[0]], axis=1)))
+    demo.paths['learned on the simulator'] = (run['t'], learned, 'b:')
+    return {
+        'scenario': 'learn', **{k: v for k, v in run.items() if k not in ('t', 'hand')},
+        'max_distance_to_plan': deviation,
+        'lines': [f'learned      in {run["iterations"]} iterations, {run["rollouts"]} rollouts, '
+                  f'{run["wall_time"]:.1f} s: {1e3 * run["terminal_error"]:.4f} mm from the '
+                  f'goal; path within {1e3 * deviation:.3f} mm of the plan'],
+    }
+
+
+#: Extra payload of the plant in :func:`learn_unknown_payload`, unknown to planner and learner.
+EXTRA_PAYLOAD = 0.5
+
+
+def learn_unknown_payload(demo):
+    """
+    Give the simulated arm a payload the models do not know, then play and learn the movement.
+
+    The planned torques, played open loop, miss the goal; the learning controller reaches it
+    on the heavier plant without a model of it.
+
+    Returns
+    -------
+    dict
+        The open-loop miss and the learned terminal error (m), iterations, rollouts, wall time
+        and the summary lines.
+
+    """
+    m = demo.movement
+    payload = m.payload_mass + EXTRA_PAYLOAD
+    demo.reconfigure_simulator(payload_mass=payload)
+    _, hand = demo.play(demo.plan, f'demo-{m.name}-payload-open-loop', payload=payload)
+    miss = float(np.linalg.norm(hand[-1] - np.asarray(m.goal)))
+    run = demo.learn(f'demo-{m.name}-payload-learn')
+    demo.paths[f'plan played with +{EXTRA_PAYLOAD:g} kg'] = (
+        demo.plan.t[:hand.shape[0]], hand, 'm-.')
+    demo.paths[f'learned with +{EXTRA_PAYLOAD:g} kg'] = (run['t'], run['hand'], 'g:')
+    return {
+        'scenario': 'learn_unknown_payload', 'extra_payload': EXTRA_PAYLOAD,
+        'open_loop_final_error': miss,
+        **{k: v for k, v in run.items() if k not in ('t', 'hand')},
+        'lines': [f'payload      +{EXTRA_PAYLOAD:g} kg on the simulated arm only: the plan misses '
+                  f'the goal by {1e3 * miss:.2f} mm; learned in {run["iterations"]} '
+                  f'iterations ({run["rollouts"]} rollouts, {run["wall_time"]:.1f} s) to '
+                  f'{1e3 * run["terminal_error"]:.4f} mm'],
+    }
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A step of the demo: `run(demo)` returns its summary dict; `needs` names its nodes."""
+
+    name: str
+    run: Callable
+    needs: tuple = ('planner', 'arm_sim')
+
+
+#: The demo, in order. A scenario whose nodes are not installed is skipped (and said so).
+SCENARIOS = (
+    Scenario('plan_and_play', plan_and_play),
+    Scenario('learn', learn, ('planner', 'arm_sim', 'ilc')),
+    Scenario('learn_unknown_payload', learn_unknown_payload, ('planner', 'arm_sim', 'ilc')),
+)
 #: Topics every scenario relies on the recorder to have before it starts.
 RECORDED_TOPICS = ('plan_result', 'joint_states', 'torque_profile', 'executed_trajectory',
                    'rollout_status')
@@ -391,17 +617,9 @@ RECORDED_TOPICS = ('plan_result', 'joint_states', 'torque_profile', 'executed_tr
 def _summary_lines(summary):
     lines = []
     for item in summary['scenarios']:
-        lines += [
-            f"movement     {item['movement']}: {item['description']}",
-            f"             ({item['start'][0]:.3f}, {item['start'][1]:.3f}) m -> "
-            f"({item['goal'][0]:.3f}, {item['goal'][1]:.3f}) m in {item['duration']:g} s",
-            f"C_T          {item['cost_torque_change']:.6g} N^2 m^2/s "
-            f"(solved in {1e3 * item['solve_time']:.1f} ms, {item['iterations']} iterations)",
-            f"final error  {1e3 * item['final_hand_error']:.4f} mm from the goal after "
-            f"playing the plan on the simulator ({item['samples']} samples); path within "
-            f"{1e3 * item['max_path_deviation']:.4f} mm of the plan",
-            f"plot         {item['plot']}",
-        ]
+        lines += item['lines']
+    lines += [f'skipped      {name} ({why})' for name, why in summary['skipped'].items()]
+    lines.append(f"plot         {summary['plot']}")
     lines.append(f"recording    {summary['recording'] or 'none (no recorder installed)'}")
     lines.append(f"run folder   {summary['out_dir']}")
     return lines
@@ -416,6 +634,9 @@ def build_parser():
                         help='movement of Uno et al. (1989) to plan (default: fig3f, T4 -> T6)')
     parser.add_argument('--timeout', type=float, default=60.0, metavar='S',
                         help='bound of every wait, s (default 60)')
+    parser.add_argument('--scenario', action='append', choices=[s.name for s in SCENARIOS],
+                        help='run only this scenario (repeat for several; default: all, in '
+                             'order)')
     return parser
 
 
@@ -441,16 +662,27 @@ def main(argv=None):
         suffix += 1
     previous_term = signal.signal(signal.SIGTERM, _on_sigterm)
     demo = Demo(out_dir, args.timeout, MOVEMENTS[args.movement])
-    status, summary = 1, {'out_dir': str(out_dir), 'scenarios': [], 'recording': None}
+    status, summary = 1, {'out_dir': str(out_dir), 'scenarios': [], 'skipped': {},
+                          'recording': None, 'plot': None}
+    plot = out_dir / 'paths.png'
     print(f'mtc-demo: starting the nodes (logs in {demo.log_dir})', flush=True)
     try:
         demo.start_system()
         print(f'mtc-demo: started {", ".join(c.name for c in demo.children)}; waiting for '
               'them on the ROS graph', flush=True)
         demo.wait_ready(RECORDED_TOPICS)
-        for name, scenario in SCENARIOS.items():
-            print(f'mtc-demo: scenario {name}', flush=True)
-            summary['scenarios'].append(scenario(demo))
+        for scenario in SCENARIOS:
+            if args.scenario and scenario.name not in args.scenario:
+                continue
+            missing = sorted(set(scenario.needs) - demo.started)
+            if missing:
+                summary['skipped'][scenario.name] = f'needs {", ".join(missing)}'
+                continue
+            print(f'mtc-demo: scenario {scenario.name}', flush=True)
+            summary['scenarios'].append(scenario.run(demo))
+        if demo.paths:
+            _plot_paths(plot, demo.paths, f'{demo.movement.name}: hand paths')
+            summary['plot'] = str(plot)
         status = 0
     except DemoError as error:
         sys.stderr.write(f'mtc-demo: error: {error}\n')
