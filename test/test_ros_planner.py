@@ -345,7 +345,8 @@ def test_a_solve_stopped_early_is_not_converged_with_its_best_iterate(system):
 
 # ============================================================================ signals
 def test_nodes_exit_cleanly_on_sigint_and_sigterm(system, tmp_path):
-    """Each node stops within 2 s with exit code 0, on SIGINT and on SIGTERM.
+    """
+    Each node stops within 2 s with exit code 0, on SIGINT and on SIGTERM.
 
     The second pair runs in a namespace with the package's parameter files, edited.
     """

@@ -26,10 +26,10 @@ Interface (names relative to the node's namespace):
   that part of the state;
 - publishes ``executed_trajectory`` (JointTrajectory: the states the rollout went through,
   positions, velocities and effort at every step, time from the rollout's start, header
-  stamp = the simulation time of its start, frame_id = rollout id) and then ``rollout_status`` (mtc_planner_msgs/RolloutStatus) when a profile
-  ends: done, aborted by a guard (the states are published up to the last valid one; the arm
-  then stays halted there until a reset) or preempted by a reset, a setpoint or a newer
-  profile.
+  stamp = the simulation time of its start, frame_id = rollout id) and then
+  ``rollout_status`` (mtc_planner_msgs/RolloutStatus) when a profile ends: done, aborted by
+  a guard (the states are published up to the last valid one; the arm then stays halted
+  there until a reset) or preempted by a reset, a setpoint or a newer profile.
 
 The protocol for a learning controller: call ``reset``, publish a profile with a fresh
 rollout id, then read either the ``joint_states`` whose header.frame_id is that id (one per
