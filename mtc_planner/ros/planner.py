@@ -191,7 +191,7 @@ class _Job:
     """One request waiting for, or holding, its answer."""
 
     __slots__ = ('request', 'source', 'start_joints', 'is_cancelled', 'feedback', 'done',
-                 'outcome', 'result', 'execute')
+                 'outcome', 'stamp', 'execute')
 
     def __init__(self, request, source, start_joints=None, is_cancelled=None, feedback=None,
                  execute=False):
@@ -203,7 +203,7 @@ class _Job:
         self.execute = execute
         self.done = threading.Event()
         self.outcome = None
-        self.result = None
+        self.stamp = (0, 0)
 
 
 class PlannerNode(Node):
@@ -324,8 +324,9 @@ class PlannerNode(Node):
     def _on_compute(self, request, response):
         job = self._submit(_Job(request.request, 'service'))
         outcome = self._wait(job)
-        response.result = job.result if job.result is not None else \
-            convert.plan_result_msg(outcome)
+        # Built here, in the caller's executor thread: message objects take milliseconds, which
+        # the worker spends on the next request instead.
+        response.result = convert.plan_result_msg(outcome, job.stamp)
         return response
 
     def _on_action(self, goal_handle):
@@ -338,7 +339,7 @@ class PlannerNode(Node):
                                 feedback=feedback))
         outcome = self._wait(job)
         result = PlanMovement.Result(
-            result=job.result if job.result is not None else convert.plan_result_msg(outcome))
+            result=convert.plan_result_msg(outcome, job.stamp))
         if outcome.status == convert.STATUS_CANCELLED:
             goal_handle.canceled()
         elif outcome.ok:
@@ -425,8 +426,7 @@ class PlannerNode(Node):
             self._trajectory_pub.publish(convert.encode_joint_trajectory(
                 outcome.t, outcome.q, outcome.qd, outcome.qdd, outcome.z,
                 frame_id=outcome.request_id, stamp=stamp))
-        if job.source in ('service', 'action'):
-            job.result = convert.plan_result_msg(outcome, stamp)
+        job.stamp = stamp
         job.outcome = outcome
         job.done.set()
 
