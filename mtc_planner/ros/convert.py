@@ -299,7 +299,8 @@ def plan_spec_from_request(msg, defaults, start_joints=None):
             start_joints=None if start_joints is None else np.asarray(start_joints, float),
             via=np.array(via) if via else None, elbow=elbow, dt=dt)
     except ValueError as error:
-        raise _invalid(str(error)) from None
+        # The core spells the via points' field 'via'; the message names the request's.
+        raise _invalid(str(error).replace('via[', 'via_points[')) from None
     return PlanSpec(request_id=msg.request_id, model=model, method=msg.method or defaults.method,
                     problem=problem)
 
