@@ -255,8 +255,10 @@ def test_numba_and_numpy_backends_agree(name):
     a = plan_min_torque_change(prob, backend='numba', **same)
     b = plan_min_torque_change(prob, backend='numpy', **same)
     assert a.backend == 'numba' and b.backend == 'numpy'
-    np.testing.assert_allclose(a.hand, b.hand, atol=1e-10)
-    assert a.cost_torque_change == pytest.approx(b.cost_torque_change, rel=1e-10)
+    # The compiled iteration keeps Jacobians the numpy one recomputes: the two stop at
+    # different iterates of the same solution, within the Newton tolerance.
+    np.testing.assert_allclose(a.hand, b.hand, atol=1e-8)
+    assert a.cost_torque_change == pytest.approx(b.cost_torque_change, rel=1e-8)
     default = plan_min_torque_change(prob, backend='numpy')
     assert np.max(np.linalg.norm(default.hand - _solved(name).hand, axis=1)) < 1e-5
 

@@ -51,6 +51,7 @@ point in place of K_p and K_v. The tests compare this field with ``-(df/dX)^T ps
 from __future__ import annotations
 
 from dataclasses import dataclass
+import functools
 import os
 from typing import Optional
 
@@ -675,6 +676,207 @@ if numba is not None:
             for i in range(m):
                 y_end[b, i] = y[i]
 
+    @_njit
+    def _inverse_dynamics_nb(q, qd, qdd, n, prm, has_force, z_out, m_out):
+        # z = T^T (D phidd + S phid^2 + dV/dphi - Q_F) + B qd and M = T^T D T, per row.
+        c = prm[0:n * n].reshape((n, n))
+        beta = prm[n * n:n * n + n]
+        length = prm[n * n + n:n * n + 2 * n]
+        visc = prm[n * n + 2 * n:n * n + 3 * n]
+        o = n * n + 3 * n
+        gx, gy = prm[o], prm[o + 1]
+        kp = prm[o + 2:o + 6]
+        anchor = prm[o + 6:o + 8]
+        kv = prm[o + 8:o + 12]
+        cp = np.empty(n)
+        sp = np.empty(n)
+        phid = np.empty(n)
+        phidd = np.empty(n)
+        g = np.empty(n)
+        dm = np.empty((n, n))
+        for r in range(q.shape[0]):
+            phi = 0.0
+            a = 0.0
+            b = 0.0
+            for i in range(n):
+                phi += q[r, i]
+                a += qd[r, i]
+                b += qdd[r, i]
+                cp[i] = np.cos(phi)
+                sp[i] = np.sin(phi)
+                phid[i] = a
+                phidd[i] = b
+            fx = 0.0
+            fy = 0.0
+            if has_force:
+                px, py, vx, vy = -anchor[0], -anchor[1], 0.0, 0.0
+                for i in range(n):
+                    px += length[i] * cp[i]
+                    py += length[i] * sp[i]
+                    vx -= length[i] * phid[i] * sp[i]
+                    vy += length[i] * phid[i] * cp[i]
+                fx = kp[0] * px + kp[1] * py + kv[0] * vx + kv[1] * vy
+                fy = kp[2] * px + kp[3] * py + kv[2] * vx + kv[3] * vy
+            for j in range(n):
+                acc_j = beta[j] * (gx * sp[j] - gy * cp[j])
+                for k in range(n):
+                    dm[j, k] = c[j, k] * (cp[j] * cp[k] + sp[j] * sp[k])
+                    acc_j += (dm[j, k] * phidd[k]
+                              + c[j, k] * (sp[j] * cp[k] - cp[j] * sp[k]) * phid[k] * phid[k])
+                if has_force:
+                    acc_j -= length[j] * (cp[j] * fy - sp[j] * fx)
+                g[j] = acc_j
+            total = 0.0
+            for i in range(n - 1, -1, -1):
+                total += g[i]
+                z_out[r, i] = total + visc[i] * qd[r, i]
+            for i in range(n):
+                for k in range(n):
+                    total = 0.0
+                    for aa in range(i, n):
+                        for bb in range(k, n):
+                            total += dm[aa, bb]
+                    m_out[r, i, k] = total
+
+    @_njit
+    def _state_jacobian_nb(x, n, prm, has_force, step, jac):
+        # Central differences of d(theta, theta_dot)/dt in (theta, theta_dot) at X = x.
+        m = 2 * n
+        yp = np.zeros(6 * n + 1)
+        ym = np.zeros(6 * n + 1)
+        fp = np.empty(6 * n + 1)
+        fm = np.empty(6 * n + 1)
+        ws = np.empty(13 * n + 3 * n * n)
+        for j in range(m):
+            for i in range(3 * n):
+                yp[i] = x[i]
+                ym[i] = x[i]
+            yp[j] += step
+            ym[j] -= step
+            _rhs_any(yp, fp, 0, n, prm, has_force, ws)
+            _rhs_any(ym, fm, 0, n, prm, has_force, ws)
+            for i in range(m):
+                jac[i, j] = (fp[i] - fm[i]) / (2.0 * step)
+
+    @_njit
+    def _fastest_rate_nb(states, n, prm, has_force, step):
+        jac = np.empty((2 * n, 2 * n))
+        rate = 0.0
+        for k in range(states.shape[0]):
+            _state_jacobian_nb(states[k], n, prm, has_force, step, jac)
+            eig = np.linalg.eigvals(jac.astype(np.complex128))
+            for e in eig:
+                rate = max(rate, abs(e))
+        return rate
+
+    @_njit
+    def _sample_nb(node_t, y, dy, ddy, ts, w4, w3, n, prm, has_force, q, qd, qdd, z, zd, psi,
+                   hand, hand_vel, hand_acc, cost_j):
+        # Septic Hermite of theta and z, quintic of psi, accelerations by forward dynamics,
+        # hand position, velocity and acceleration; see NodeTrajectory.sample.
+        nodes = node_t.size
+        length = prm[n * n + n:n * n + 2 * n]
+        m = 6 * n
+        row = np.zeros(m + 1)
+        der = np.empty(m + 1)
+        ws = np.empty(13 * n + 3 * n * n)
+        pw = np.empty(8)
+        b0 = np.empty(8)
+        b1 = np.empty(8)
+        c0 = np.empty(6)
+        i = 0
+        cost_j[0] = 0.0
+        for k in range(ts.size):
+            t = ts[k]
+            while i < nodes - 2 and node_t[i + 1] <= t:
+                i += 1
+            h = node_t[i + 1] - node_t[i]
+            s = (t - node_t[i]) / h
+            pw[0] = 1.0
+            for j in range(1, 8):
+                pw[j] = pw[j - 1] * s
+            for j in range(8):
+                v0 = 0.0
+                v1 = 0.0
+                for e in range(8):
+                    v0 += pw[e] * w4[e, j]
+                    if e > 0:
+                        v1 += e * pw[e - 1] * w4[e, j]
+                b0[j] = v0
+                b1[j] = v1
+            for j in range(6):
+                v0 = 0.0
+                for e in range(6):
+                    v0 += pw[e] * w3[e, j]
+                c0[j] = v0
+            h2 = h * h
+            h3 = h2 * h
+            for col in range(2 * n):
+                src = col if col < n else n + col          # theta_i or z_i in y
+                src2 = n + col if col < n else 4 * n + col  # theta_dot_i or psi_z_i
+                d00 = y[i, src]
+                d01 = h * dy[i, src]
+                d02 = h2 * dy[i, src2]
+                d03 = h3 * ddy[i, src2]
+                d10 = y[i + 1, src]
+                d11 = h * dy[i + 1, src]
+                d12 = h2 * dy[i + 1, src2]
+                d13 = h3 * ddy[i + 1, src2]
+                val = (b0[0] * d00 + b0[1] * d01 + b0[2] * d02 + b0[3] * d03
+                       + b0[4] * d10 + b0[5] * d11 + b0[6] * d12 + b0[7] * d13)
+                first = (b1[0] * d00 + b1[1] * d01 + b1[2] * d02 + b1[3] * d03
+                         + b1[4] * d10 + b1[5] * d11 + b1[6] * d12 + b1[7] * d13) / h
+                if col < n:
+                    q[k, col] = val
+                    qd[k, col] = first
+                else:
+                    z[k, col - n] = val
+                    zd[k, col - n] = first
+            for col in range(3 * n):
+                src = 3 * n + col
+                psi[k, col] = (c0[0] * y[i, src] + c0[1] * h * dy[i, src]
+                               + c0[2] * h2 * ddy[i, src] + c0[3] * y[i + 1, src]
+                               + c0[4] * h * dy[i + 1, src] + c0[5] * h2 * ddy[i + 1, src])
+            for j in range(n):
+                row[j] = q[k, j]
+                row[n + j] = qd[k, j]
+                row[2 * n + j] = z[k, j]
+            _rhs_any(row, der, 0, n, prm, has_force, ws)
+            phi = 0.0
+            phid = 0.0
+            phidd = 0.0
+            px = 0.0
+            py = 0.0
+            vx = 0.0
+            vy = 0.0
+            ax = 0.0
+            ay = 0.0
+            for j in range(n):
+                qdd[k, j] = der[n + j]
+                phi += q[k, j]
+                phid += qd[k, j]
+                phidd += der[n + j]
+                cj = np.cos(phi)
+                sj = np.sin(phi)
+                px += length[j] * cj
+                py += length[j] * sj
+                vx -= length[j] * sj * phid
+                vy += length[j] * cj * phid
+                ax += length[j] * (-sj * phidd - cj * phid * phid)
+                ay += length[j] * (cj * phidd - sj * phid * phid)
+            hand[k, 0] = px
+            hand[k, 1] = py
+            hand_vel[k, 0] = vx
+            hand_vel[k, 1] = vy
+            hand_acc[k, 0] = ax
+            hand_acc[k, 1] = ay
+            if k > 0:
+                # C_J with the jerk constant on every interval, as metrics.jerk_cost does
+                # from accelerations.
+                dx = ax - hand_acc[k - 1, 0]
+                dy_ = ay - hand_acc[k - 1, 1]
+                cost_j[0] += 0.5 * (dx * dx + dy_ * dy_) / (t - ts[k - 1])
+
 
 # ===================================================================== backend facade
 class Kernels:
@@ -723,6 +925,68 @@ class Kernels:
         _rhs_batch_nb(y, out, self.model.n, self.model.packed, self.model.has_force)
         return out
 
+    def fastest_rate(self, states, step: float) -> float:
+        """
+        Return the largest |eigenvalue| of :meth:`state_jacobian` over ``states``, 1/s.
+
+        Parameters
+        ----------
+        states : ndarray, shape (k, 3n)
+            States X at which to linearise.
+        step : float
+            Central-difference step, rad and rad/s.
+
+        """
+        states = np.ascontiguousarray(states, dtype=float)
+        if self.backend == 'numba':
+            return float(_fastest_rate_nb(states, self.model.n, self.model.packed,
+                                          self.model.has_force, step))
+        jac = np.stack([self.state_jacobian(x, step) for x in states])
+        return float(np.max(np.abs(np.linalg.eigvals(jac))))
+
+    def state_jacobian(self, x, step: float) -> np.ndarray:
+        """
+        Return d(theta, theta_dot)/dt with respect to (theta, theta_dot) at X = x, (2n, 2n).
+
+        Central differences of the field with step ``step`` (rad, rad/s).
+        """
+        n = self.model.n
+        m = 2 * n
+        if self.backend == 'numba':
+            jac = np.empty((m, m))
+            _state_jacobian_nb(np.ascontiguousarray(x, dtype=float), n, self.model.packed,
+                               self.model.has_force, step, jac)
+            return jac
+        rows = np.zeros((2 * m, 6 * n + 1))
+        rows[:, :3 * n] = x
+        rows[:m, :m] += step * np.eye(m)
+        rows[m:, :m] -= step * np.eye(m)
+        out = self.rhs(np.zeros(2 * m), rows)[:, :m]
+        return (out[:m] - out[m:]).T / (2.0 * step)
+
+    def inverse_dynamics(self, arm: Arm, t, q, qd, qdd):
+        """
+        Return the torques z (N, n), N m, and inertia matrices M (N, n, n) along samples.
+
+        Parameters
+        ----------
+        arm : Arm
+            The model these kernels were built from (the numpy backend calls it).
+        t : ndarray, shape (N,)
+            Times, s.
+        q, qd, qdd : ndarray, shape (N, n)
+            Joint angles, velocities and accelerations (rad, rad/s, rad/s^2).
+
+        """
+        if self.backend == 'numpy':
+            return arm.inverse_dynamics(q, qd, qdd, t), arm.inertia_matrix(q)
+        q, qd, qdd = (np.ascontiguousarray(a, dtype=float) for a in (q, qd, qdd))
+        z = np.empty_like(q)
+        mass = np.empty(q.shape + (q.shape[1],))
+        _inverse_dynamics_nb(q, qd, qdd, self.model.n, self.model.packed, self.model.has_force,
+                             z, mass)
+        return z, mass
+
     def integrate(self, y0, t0, h, nsteps, tableau: Tableau, record=False):
         """
         Integrate a batch with a fixed-step scheme; arguments as :func:`integrate_numpy`.
@@ -758,7 +1022,13 @@ def resolve_backend(backend: str, model: KernelModel) -> str:
     return backend
 
 
+@functools.lru_cache(maxsize=64)
+def _model_of(params, environment) -> KernelModel:
+    """Return the (cached) kernel coefficients of an arm given by value."""
+    return KernelModel.from_arm(Arm.from_environment(params, environment))
+
+
 def make_kernels(arm: Arm, backend: str = 'auto') -> Kernels:
     """Return :class:`Kernels` for ``arm`` on ``backend`` (see :func:`resolve_backend`)."""
-    model = KernelModel.from_arm(arm)
+    model = _model_of(arm.params, arm.environment)
     return Kernels(model, resolve_backend(backend, model))

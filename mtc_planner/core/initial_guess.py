@@ -32,11 +32,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mtc_planner.core import hamiltonian
 from mtc_planner.core.hamiltonian import idx, Kernels
-from mtc_planner.core.minjerk import minimum_jerk, point_to_point_coefficients
+from mtc_planner.core.minjerk import minimum_jerk
 from mtc_planner.core.problem import MovementProblem
 
-__all__ = ['REFERENCES', 'Reference', 'reference_trajectory', 'costate_along',
+__all__ = ['REFERENCES', 'SIDES', 'Reference', 'reference_trajectory', 'costate_along',
            'via_jump_multiplier']
 
 REFERENCES = ('joint', 'hand')
@@ -62,12 +63,11 @@ def _fd_weights(offsets: np.ndarray, orders=(1, 2, 3)) -> np.ndarray:
     return np.array(out)
 
 
-_CENTRAL = np.arange(-3.0, 4.0)
-_FORWARD = np.arange(0.0, 7.0)
-_BACKWARD = -_FORWARD[::-1]
-_WEIGHTS = {name: _fd_weights(off) for name, off in
-            (('central', _CENTRAL), ('forward', _FORWARD), ('backward', _BACKWARD))}
-_OFFSETS = {'central': _CENTRAL, 'forward': _FORWARD, 'backward': _BACKWARD}
+# Stencils by side code: 0 central, 1 forward (start of a phase), 2 backward (its end).
+SIDES = {'central': 0, 'forward': 1, 'backward': 2}
+_OFFSETS = np.stack([np.arange(-3.0, 4.0), np.arange(0.0, 7.0), np.arange(-6.0, 1.0)])
+_WEIGHTS = np.stack([_fd_weights(off) for off in _OFFSETS])
+_CENTRES = np.argmin(np.abs(_OFFSETS), axis=1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -218,7 +218,10 @@ def reference_trajectory(problem: MovementProblem, kind: str = 'joint') -> Refer
         if problem.n != 2:
             raise ValueError(f"reference 'hand' needs a two-link arm, this one has n={problem.n}")
         return Reference('hand', via_times, problem, hand.spline)
-    c = point_to_point_coefficients(problem.q0, problem.qf, T)
+    # The rest-to-rest quintic (Flash & Hogan eq. 2) in joint space.
+    c = np.zeros((6, problem.n))
+    d = problem.qf - problem.q0
+    c[0], c[3], c[4], c[5] = problem.q0, 10.0 * d, -15.0 * d, 6.0 * d
     spline = _joint_spline(c, via_times / T, _via_postures(problem, via_times), T)
     return Reference('joint', via_times, problem, spline)
 
@@ -238,9 +241,9 @@ def costate_along(problem: MovementProblem, reference: Reference, kernels: Kerne
         Evaluates the costate field (for the B lambda + T^T sigma term).
     times : ndarray, shape (K,)
         Times, s.
-    sides : ndarray of str, shape (K,)
-        'central', 'forward' (first node of a phase) or 'backward' (last node of a phase):
-        the side of the finite-difference stencil.
+    sides : ndarray of int, shape (K,)
+        Side of each finite-difference stencil, :data:`SIDES` codes: central, forward (first
+        node of a phase) or backward (last node of a phase).
 
     Returns
     -------
@@ -249,15 +252,28 @@ def costate_along(problem: MovementProblem, reference: Reference, kernels: Kerne
     """
     arm, n = problem.arm, problem.n
     delta = _STENCIL_FRACTION * problem.duration
-    offsets = np.stack([_OFFSETS[side] for side in sides])          # (K, 7)
-    weights = np.stack([_WEIGHTS[side] for side in sides])          # (K, 3, 7)
+    sides = np.asarray(sides, dtype=int)
+    offsets = _OFFSETS[sides]                                       # (K, 7)
+    weights = _WEIGHTS[sides]                                       # (K, 3, 7)
     tt = (np.asarray(times, dtype=float)[:, None] + delta * offsets).ravel()
-    q, qd, qdd = reference(tt)
-    z = arm.inverse_dynamics(q, qd, qdd, tt).reshape(len(times), 7, n)
-    mass = arm.inertia_matrix(q).reshape(len(times), 7, n, n)
+    centre = _CENTRES[sides]
+    if kernels.backend == 'numba' and reference.kind == 'joint':
+        coeff, knots, jumps, duration = reference._spline
+        q, qd, qdd = (np.empty((tt.size, n)) for _ in range(3))
+        _spline_nb(coeff, knots, jumps, duration, tt, q, qd, qdd)
+    else:
+        q, qd, qdd = reference(tt)
+    if kernels.backend == 'numba':
+        y = np.zeros((len(times), 6 * n + 1))
+        _costate_nb(np.ascontiguousarray(q), np.ascontiguousarray(qd),
+                    np.ascontiguousarray(qdd), np.ascontiguousarray(weights), centre, delta, n,
+                    kernels.model.packed, kernels.model.has_force, y)
+        return y
+    z, mass = kernels.inverse_dynamics(arm, tt, q, qd, qdd)
+    z = z.reshape(len(times), 7, n)
+    mass = mass.reshape(len(times), 7, n, n)
     dz = np.einsum('kdj,kjn->kdn', weights, z) / (delta ** np.arange(1, 4))[None, :, None]
     dmass = np.einsum('kj,kjab->kab', weights[:, 0], mass) / delta
-    centre = np.argmin(np.abs(offsets), axis=1)
     pick = np.arange(len(times))
     m0 = mass[pick, centre]
     y = np.zeros((len(times), 6 * n + 1))
@@ -287,3 +303,81 @@ def via_jump_multiplier(arm, q: np.ndarray, jump: np.ndarray) -> np.ndarray:
 
     """
     return np.linalg.lstsq(arm.jacobian(q).T, jump, rcond=None)[0]
+
+
+if hamiltonian.numba is not None:
+    @hamiltonian.numba.njit(cache=True, nogil=True, error_model='numpy')
+    def _costate_nb(q, qd, qdd, weights, centre, delta, n, prm, has_force, y):
+        # costate_along for the numba backend: the same formulas, one stencil at a time.
+        rows = weights.shape[0]
+        pts = weights.shape[2]
+        z = np.empty((pts, n))
+        mass = np.empty((pts, n, n))
+        der = np.empty(6 * n + 1)
+        ws = np.empty(13 * n + 3 * n * n)
+        for k in range(rows):
+            base = k * pts
+            hamiltonian._inverse_dynamics_nb(q[base:base + pts], qd[base:base + pts],
+                                             qdd[base:base + pts], n, prm, has_force, z, mass)
+            c = base + centre[k]
+            for i in range(6 * n + 1):
+                y[k, i] = 0.0
+            dz1 = np.zeros(n)
+            dz2 = np.zeros(n)
+            dz3 = np.zeros(n)
+            dm = np.zeros((n, n))
+            for j in range(pts):
+                for i in range(n):
+                    dz1[i] += weights[k, 0, j] * z[j, i]
+                    dz2[i] += weights[k, 1, j] * z[j, i]
+                    dz3[i] += weights[k, 2, j] * z[j, i]
+                    for c2 in range(n):
+                        dm[i, c2] += weights[k, 0, j] * mass[j, i, c2]
+            m0 = mass[centre[k]]
+            for i in range(n):
+                dz1[i] /= delta
+                dz2[i] /= delta * delta
+                dz3[i] /= delta * delta * delta
+                y[k, i] = q[c, i]
+                y[k, n + i] = qd[c, i]
+                y[k, 2 * n + i] = z[centre[k], i]
+                y[k, 5 * n + i] = dz1[i]
+            dpsi_w = np.zeros(n)
+            for i in range(n):
+                acc = 0.0
+                for c2 in range(n):
+                    acc += m0[i, c2] * dz2[c2]
+                    dpsi_w[i] -= dm[i, c2] / delta * dz2[c2] + m0[i, c2] * dz3[c2]
+                y[k, 4 * n + i] = -acc
+            hamiltonian._rhs_any(y[k], der, 0, n, prm, has_force, ws)
+            for i in range(n):
+                y[k, 3 * n + i] = -dpsi_w[i] + der[4 * n + i]
+
+    @hamiltonian.numba.njit(cache=True, nogil=True, error_model='numpy')
+    def _spline_nb(coeff, knots, jumps, duration, t, q, qd, qdd):
+        # _spline_eval for nu = 0, 1, 2 at once.
+        n = coeff.shape[1]
+        for r in range(t.size):
+            s = t[r] / duration
+            for i in range(n):
+                v0 = 0.0
+                v1 = 0.0
+                v2 = 0.0
+                p = 1.0
+                for j in range(6):
+                    v0 += coeff[j, i] * p
+                    if j + 1 < 6:
+                        v1 += (j + 1) * coeff[j + 1, i] * p
+                    if j + 2 < 6:
+                        v2 += (j + 2) * (j + 1) * coeff[j + 2, i] * p
+                    p *= s
+                for k in range(knots.size):
+                    x = s - knots[k]
+                    if x > 0.0:
+                        x2 = x * x
+                        v0 += jumps[k, i] * x2 * x2 * x / 120.0
+                        v1 += jumps[k, i] * x2 * x2 / 24.0
+                        v2 += jumps[k, i] * x2 * x / 6.0
+                q[r, i] = v0
+                qd[r, i] = v1 / duration
+                qdd[r, i] = v2 / (duration * duration)

@@ -18,6 +18,7 @@ no request pays for compilation; nodes call it when they start.
 
 from __future__ import annotations
 
+import functools
 import inspect
 import time
 
@@ -35,6 +36,13 @@ METHODS = {MultipleShooting.method: MultipleShooting, PaperShooting.method: Pape
 DEFAULT_METHOD = MultipleShooting.method
 
 
+@functools.lru_cache(maxsize=None)
+def _options_of(cls) -> list:
+    """Return the keyword-only option names of a solver class."""
+    return [name for name, par in inspect.signature(cls.__init__).parameters.items()
+            if par.kind == par.KEYWORD_ONLY]
+
+
 def solver_for(problem: MovementProblem, method: str = DEFAULT_METHOD, **options):
     """
     Return the solver object for ``method`` with ``options`` (not yet run).
@@ -48,8 +56,7 @@ def solver_for(problem: MovementProblem, method: str = DEFAULT_METHOD, **options
     if method not in METHODS:
         raise ValueError(f'method must be one of {sorted(METHODS)}, got {method!r}')
     cls = METHODS[method]
-    accepted = [name for name, par in inspect.signature(cls.__init__).parameters.items()
-                if par.kind == par.KEYWORD_ONLY]
+    accepted = _options_of(cls)
     unknown = sorted(set(options) - set(accepted))
     if unknown:
         raise ValueError(f'unknown option(s) {unknown} for method {method!r}; '

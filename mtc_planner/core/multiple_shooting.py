@@ -42,6 +42,7 @@ The initial guess is the minimum-jerk movement and its costate
 from __future__ import annotations
 
 from dataclasses import dataclass
+import functools
 import time
 import warnings
 
@@ -49,7 +50,8 @@ import numpy as np
 
 from mtc_planner.core.hamiltonian import idx, Kernels, make_kernels, state_size
 from mtc_planner.core.initial_guess import (costate_along, reference_trajectory,
-                                            REFERENCES, via_jump_multiplier)
+                                            REFERENCES, SIDES, via_jump_multiplier)
+from mtc_planner.core.msn_compiled import solve_compiled
 from mtc_planner.core.problem import MovementProblem
 from mtc_planner.core.result import NodeTrajectory, Status, TorqueChangeResult
 from mtc_planner.core.tableaus import TABLEAUS
@@ -64,14 +66,13 @@ _FD_STEP = 1.5e-8
 _STEP_RATE = 1.0
 # Central-difference step of that linearisation (rad, rad/s).
 _RATE_FD_STEP = 1e-6
+# Contraction ||simplified correction|| / ||step|| below which the Jacobian is kept for the
+# next step (a simplified Newton step costs one evaluation without sensitivities).
+_THETA_REUSE = 0.1
 # Smallest damping factor of the Newton step before the solver gives up.
 _MIN_DAMPING = 1e-4
 # A phase may shrink by at most this factor per Newton step (keeps via times ordered).
 _MAX_PHASE_SHRINK = 0.5
-# Floors of the variable-group scales, relative to the largest scale of the same kind, so a
-# joint that does not move (e.g. theta_2 in a purely shoulder movement) is not given a
-# vanishing scale.
-_SCALE_FLOOR = 1e-3
 
 
 @dataclass(frozen=True, eq=False)
@@ -118,6 +119,33 @@ class Layout:
     def segments(self) -> int:
         """Return the number of shooting segments K."""
         return int(self.seg_phase.size)
+
+    @property
+    def node_segment(self) -> np.ndarray:
+        """Return the segment of every integration node, phase by phase (via times twice)."""
+        return self._node_index()[0]
+
+    @property
+    def node_step(self) -> np.ndarray:
+        """Return the step index, within its segment, of every integration node."""
+        return self._node_index()[1]
+
+    @property
+    def phase_end_nodes(self) -> np.ndarray:
+        """Return the positions of the phases' last nodes among the integration nodes."""
+        return self._node_index()[2]
+
+    @functools.lru_cache(maxsize=1)
+    def _node_index(self):
+        seg, step, ends = [], [], []
+        for k in range(self.segments):
+            last = k == self.segments - 1 or self.seg_phase[k + 1] != self.seg_phase[k]
+            count = self.seg_steps[k] + (1 if last else 0)
+            seg.extend([k] * count)
+            step.extend(range(count))
+            if last:
+                ends.append(len(seg) - 1)
+        return np.array(seg), np.array(step), np.array(ends)
 
     # ---------------------------------------------------------------- unknown index helpers
     def psi0(self) -> slice:
@@ -227,6 +255,11 @@ class MultipleShooting:
         if steps_per_segment is None:
             steps_per_segment = 1 if self.kernels.backend == 'numpy' else 2
         self.steps_per_segment = int(steps_per_segment)
+        self.fd_step, self.min_damping, self.max_shrink = _FD_STEP, _MIN_DAMPING, \
+            _MAX_PHASE_SHRINK
+        # Keeping the Jacobian pays where the cost is per integrated row (numba); numpy's
+        # cost is per vectorised call, the same with or without the sensitivities.
+        self.theta_reuse = _THETA_REUSE if self.kernels.backend == 'numba' else 0.0
 
     # ================================================================ set-up
     def _setup(self):
@@ -239,35 +272,46 @@ class MultipleShooting:
                        for d in np.diff(bounds)]
         lay = Layout.build(n, phase_steps, self.steps_per_segment)
         self.layout, self.reference = lay, ref
-        times, sides = self._node_times(bounds)
+        times, sides, first_row = self._guess_times(bounds)
         guess = costate_along(prob, ref, self.kernels, times, sides)
-        # Variable-group scales from the guess (the joint angles' scale is 1 rad).
-        groups = [idx.theta_dot(n), idx.z(n), idx.psi_theta(n), idx.psi_theta_dot(n),
-                  idx.psi_z(n)]
-        scale = np.ones(6 * n)
-        for g in groups:
-            scale[g] = max(np.max(np.abs(guess[:, g])), 1e-12)
-        z_hold = max(np.max(np.abs(prob.x0[idx.z(n)])), np.max(np.abs(prob.xf[idx.z(n)])))
-        scale[idx.z(n)] = max(scale[idx.z(n)][0], z_hold)
-        for g in groups:
-            kind_max = scale[g][0]
-            scale[g] = np.maximum(scale[g], _SCALE_FLOOR * kind_max)
-        self.scale = scale
+        # Variable-group scales from the guess over the whole movement (joint angles: 1 rad).
+        # (theta_dot, z, psi_theta, psi_thetadot, psi_z): largest magnitude over the guess;
+        # the torques' scale is at least the holding torques.
+        group = np.abs(guess[:, :6 * n]).reshape(-1, 6, n).max(axis=(0, 2))
+        group[2] = max(group[2], np.max(np.abs(prob.x0[idx.z(n)])),
+                       np.max(np.abs(prob.xf[idx.z(n)])))
+        group[0] = 1.0
+        self.scale = np.repeat(np.maximum(group, 1e-12), n)
         length = float(np.max(prob.arm.effective_params.length))
-        self.via_scale = np.array([length, length, scale[n] * scale[3 * n]])
+        self.via_scale = np.array([length, length, self.scale[n] * self.scale[3 * n]])
         w = np.zeros(lay.size)
-        seg_nodes = self._seg_node_rows(sides)
         w[lay.psi0()] = guess[0, idx.psi(n)]
         for k in range(1, lay.segments):
-            w[lay.node(k)] = guess[seg_nodes[k], idx.state_costate(n)]
+            row = first_row[lay.seg_phase[k]] + lay.seg_first[k]
+            w[lay.node(k)] = guess[row, idx.state_costate(n)]
         for v in range(lay.n_via):
-            k = lay.via_node(v)
-            right = guess[seg_nodes[k]]
-            left = guess[seg_nodes[k] - 1]
+            right = guess[first_row[v + 1]]
+            left = guess[first_row[v + 1] - 1]
             jump = right[idx.psi_theta(n)] - left[idx.psi_theta(n)]
             w[lay.nu(v)] = via_jump_multiplier(prob.arm, right[idx.theta(n)], jump)
             w[lay.via_time(v)] = ref.via_times[v]
         return w
+
+    def _guess_times(self, bounds):
+        """
+        Return the times and stencil sides of the guess rows and each phase's first row.
+
+        One row per integration step node of every phase (a via time has two rows, the end
+        of one phase and the start of the next).
+        """
+        times, sides, first = [], [], [0]
+        for p, m in enumerate(self.layout.phase_steps):
+            times.append(np.linspace(bounds[p], bounds[p + 1], m + 1))
+            code = np.full(m + 1, SIDES['central'])
+            code[0], code[-1] = SIDES['forward'], SIDES['backward']
+            sides.append(code)
+            first.append(first[-1] + m + 1)
+        return np.concatenate(times), np.concatenate(sides), np.array(first[:-1])
 
     def _rate(self) -> float:
         """
@@ -277,48 +321,9 @@ class MultipleShooting:
         (viscosity, gravity and spring stiffness over the inertia); the state-costate system
         has them and their negatives, so they bound the step and the segment length.
         """
-        n = self.problem.n
-        m = 2 * n
-        rows = []
-        for x in (self.problem.x0, self.problem.xf):
-            y = np.zeros(state_size(n))
-            y[idx.x(n)] = x
-            for j in range(m):
-                for sign in (1.0, -1.0):
-                    r = y.copy()
-                    r[j] += sign * _RATE_FD_STEP
-                    rows.append(r)
-        out = self.kernels.rhs(np.zeros(len(rows)), np.array(rows))[:, :m]
-        rate = 0.0
-        for end in range(2):
-            block = out[2 * m * end:2 * m * (end + 1)]
-            jac = (block[0::2] - block[1::2]).T / (2.0 * _RATE_FD_STEP)
-            rate = max(rate, float(np.max(np.abs(np.linalg.eigvals(jac)))))
+        rate = self.kernels.fastest_rate(np.stack([self.problem.x0, self.problem.xf]),
+                                         _RATE_FD_STEP)
         return max(rate, 1e-6)
-
-    def _node_times(self, bounds):
-        """Return the times and stencil sides of the guess rows (segment starts, via lefts)."""
-        lay = self.layout
-        times, sides = [], []
-        for k in range(lay.segments):
-            p = lay.seg_phase[k]
-            if k > 0 and lay.seg_first[k] == 0:
-                times.append(bounds[p])          # left limit of a via point
-                sides.append('backward')
-            h = (bounds[p + 1] - bounds[p]) / lay.phase_steps[p]
-            times.append(bounds[p] + lay.seg_first[k] * h)
-            sides.append('forward' if lay.seg_first[k] == 0 else 'central')
-        return np.array(times), np.array(sides)
-
-    def _seg_node_rows(self, sides):
-        """Return, per segment, the guess row holding its start state."""
-        rows, r = [], 0
-        for k in range(self.layout.segments):
-            if k > 0 and self.layout.seg_first[k] == 0:
-                r += 1
-            rows.append(r)
-            r += 1
-        return np.array(rows)
 
     # ================================================================ evaluation
     def _bounds(self, w):
@@ -510,35 +515,65 @@ class MultipleShooting:
         self.kernels.nrhs = 0
         w = self._setup()
         self.unknown_scale = self._unknown_scale()
+        if self.kernels.backend == 'numba':
+            status, nit, nrhs, hist, y_end = solve_compiled(self, w)
+            self.kernels.nrhs += nrhs
+            history = [{'max_residual': float(r), 'damping': float(d)} for r, d in hist]
+            ev = {'y_end': y_end, 'max_res': float(hist[-1, 0])}
+        else:
+            w, ev, status, nit, history = self._iterate(w)
+        messages = {Status.MAXITER: f'iteration limit {self.maxiter} reached',
+                    Status.LINE_SEARCH: 'damping factor below its minimum',
+                    Status.SINGULAR: 'singular Newton system',
+                    Status.DIVERGED: 'non-finite residuals'}
+        status = Status(status)
+        message = messages.get(status, (f'converged: largest scaled residual '
+                                        f'{ev["max_res"]:.2e} <= tol {self.tol:.1e}'))
+        nodes = self._nodes(w, ev)
+        solve_time = time.perf_counter() - t_start
+        result = TorqueChangeResult.from_nodes(
+            self.problem, nodes, method=self.method, status=status, message=message,
+            nit=nit, nfev=self.kernels.nrhs, solve_time=solve_time, history=history,
+            backend=self.kernels.backend)
+        if status != Status.CONVERGED:
+            warnings.warn(f'msn: {message}', RuntimeWarning, stacklevel=2)
+        return result
+
+    def _iterate(self, w):
+        """Run the damped Newton iteration in Python (numpy backend); see the module doc."""
         ev = self._evaluate(w, jacobian=True)
-        status, nit, message = Status.MAXITER, 0, f'iteration limit {self.maxiter} reached'
+        jac_ev = ev                       # where the Jacobian in use was evaluated
+        jac_w = w
+        status, nit = Status.MAXITER, 0
         history = [{'max_residual': ev['max_res'], 'damping': 0.0}]
         step = None if not np.isfinite(ev['merit']) else self._newton_step(w, ev)
         if not np.isfinite(ev['merit']):
-            status, message = Status.DIVERGED, 'the initial guess gives non-finite residuals'
+            status = Status.DIVERGED
         elif step is None:
-            status, message = Status.SINGULAR, 'singular Newton system'
-        lam = 1.0
+            status = Status.SINGULAR
+        lam, theta = 1.0, np.inf
         while status == Status.MAXITER and ev['max_res'] > self.tol and nit < self.maxiter:
             nit += 1
             norm_step = self._norm(step)
             lam = min(lam, self._max_alpha(w, step))
-            # Close to the solution the full step is accepted and is the last one: skip the
-            # sensitivities of the trial point there; elsewhere integrate them with it.
-            near = ev['max_res'] < 1e3 * np.sqrt(self.tol)
+            # With a fast contraction the Jacobian is kept (simplified Newton steps, one cheap
+            # evaluation each); otherwise a full step is tried together with its sensitivities.
+            reuse = theta < self.theta_reuse
             reduced = False
             while True:
                 trial = w + lam * step
-                ev_t = self._evaluate(trial, jacobian=not near and lam == 1.0)
-                simple = self._newton_step(w, ev, ev_t) if np.isfinite(ev_t['merit']) else None
+                ev_t = self._evaluate(trial, jacobian=not reuse and lam == 1.0)
+                simple = (self._newton_step(jac_w, jac_ev, ev_t)
+                          if np.isfinite(ev_t['merit']) else None)
                 if simple is None:
                     theta, mu = np.inf, 0.25 * lam
                 else:
-                    norm_simple = self._norm(simple)
-                    theta = norm_simple / norm_step
+                    theta = self._norm(simple) / norm_step
                     mu = 0.5 * norm_step * lam ** 2 / max(
                         self._norm(simple - (1.0 - lam) * step), 1e-300)
                 if theta >= 1.0 - lam / 4.0 and ev_t['max_res'] > self.tol:
+                    if reuse:
+                        break                         # stale Jacobian: refresh it, then retry
                     lam = min(mu, 0.5 * lam)          # monotonicity test failed: damp more
                     reduced = True
                     if lam < _MIN_DAMPING:
@@ -549,18 +584,31 @@ class MultipleShooting:
                     reduced = True                    # (once)
                     continue
                 break
+            if reuse and theta >= 1.0 - lam / 4.0 and ev_t['max_res'] > self.tol:
+                ev = jac_ev = self._evaluate(w, jacobian=True)
+                jac_w = w
+                step = self._newton_step(w, ev)
+                theta, lam = np.inf, 1.0
+                if step is None:
+                    status = Status.SINGULAR
+                    break
+                continue
             if lam < _MIN_DAMPING:
-                status, message = Status.LINE_SEARCH, 'damping factor below its minimum'
+                status = Status.LINE_SEARCH
                 break
             w = trial
-            ev = ev_t if 'sens' in ev_t or ev_t['max_res'] <= self.tol else \
-                self._evaluate(w, jacobian=True)
-            history.append({'max_residual': ev['max_res'], 'damping': lam})
-            if ev['max_res'] <= self.tol:
+            history.append({'max_residual': ev_t['max_res'], 'damping': lam})
+            if ev_t['max_res'] <= self.tol:
+                ev = ev_t
                 break
+            if 'sens' not in ev_t and theta < self.theta_reuse and lam == 1.0:
+                ev, step = ev_t, simple               # keep the Jacobian
+                continue
+            ev = jac_ev = ev_t if 'sens' in ev_t else self._evaluate(w, jacobian=True)
+            jac_w = w
             new_step = self._newton_step(w, ev)
             if new_step is None:
-                status, message = Status.SINGULAR, 'singular Newton system'
+                status = Status.SINGULAR
                 break
             # Deuflhard's prediction of the next damping factor.
             denom = self._norm(simple - new_step) * self._norm(new_step)
@@ -568,17 +616,7 @@ class MultipleShooting:
             step = new_step
         if ev['max_res'] <= self.tol and np.isfinite(ev['merit']):
             status = Status.CONVERGED
-            message = (f'converged: largest scaled residual {ev["max_res"]:.2e} <= '
-                       f'tol {self.tol:.1e}')
-        nodes = self._nodes(w, ev)
-        solve_time = time.perf_counter() - t_start
-        result = TorqueChangeResult.from_nodes(
-            self.problem, nodes, method=self.method, status=status, message=message,
-            nit=nit, nfev=self.kernels.nrhs, solve_time=solve_time, history=history,
-            backend=self.kernels.backend)
-        if status != Status.CONVERGED:
-            warnings.warn(f'msn: {message}', RuntimeWarning, stacklevel=2)
-        return result
+        return w, ev, status, nit, history
 
     def _unknown_scale(self) -> np.ndarray:
         """Return the scale of every unknown (variable-group scales, via times in t_f)."""
@@ -603,30 +641,12 @@ class MultipleShooting:
         else:
             _, traj = self.kernels.integrate(starts, t0, h, lay.seg_steps, self.tableau,
                                              record=True)
-        phases_t, phases_y = [], []
-        for p in range(lay.n_via + 1):
-            segs = np.flatnonzero(lay.seg_phase == p)
-            ys, ts = [], []
-            for j, k in enumerate(segs):
-                steps = lay.seg_steps[k]
-                rows = traj[k, :steps + 1] if j == len(segs) - 1 else traj[k, :steps]
-                ys.append(rows)
-                ts.append(t0[k] + h[k] * np.arange(rows.shape[0]))
-            phases_y.append(np.concatenate(ys))
-            phases_t.append(np.concatenate(ts))
-            # The phase ends exactly at the via time, where the next phase starts.
-            phases_t[-1][-1] = bounds[p + 1]
-        # Accumulate the cost over the phase (each segment integrated it from zero).
-        total = 0.0
-        for p, y in enumerate(phases_y):
-            segs = np.flatnonzero(lay.seg_phase == p)
-            cum = np.zeros(y.shape[0])
-            r = 0
-            for k in segs:
-                steps = lay.seg_steps[k]
-                seg_cost = traj[k, :steps + 1, idx.cost(n)]
-                cum[r:r + steps + 1] = total + seg_cost[:min(steps + 1, y.shape[0] - r)]
-                total += seg_cost[steps]
-                r += steps
-            y[:, idx.cost(n)] = cum
-        return NodeTrajectory.from_phases(self.kernels, phases_t, phases_y, bounds[1:-1])
+        seg, step = lay.node_segment, lay.node_step
+        y = traj[seg, step]
+        t = t0[seg] + h[seg] * step
+        t[lay.phase_end_nodes] = bounds[1:]      # exactly the via times and t_f
+        # Each segment integrated the cost from zero: add the cost of the segments before it.
+        seg_cost = traj[np.arange(lay.segments), lay.seg_steps, idx.cost(n)]
+        before = np.concatenate([[0.0], np.cumsum(seg_cost)[:-1]])
+        y[:, idx.cost(n)] += before[seg]
+        return NodeTrajectory.from_phases(self.kernels, [t], [y], bounds[1:-1])

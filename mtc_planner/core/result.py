@@ -21,7 +21,10 @@ import time
 import numpy as np
 from scipy.optimize import OptimizeResult
 
-from mtc_planner.core.hamiltonian import idx, Kernels
+from mtc_planner.core.hamiltonian import idx, Kernels, numba
+
+if numba is not None:
+    from mtc_planner.core.hamiltonian import _sample_nb
 from mtc_planner.core.metrics import jerk_cost
 from mtc_planner.core.problem import MovementProblem
 
@@ -176,6 +179,8 @@ class NodeTrajectory:
         """
         t = np.asarray(t, dtype=float)
         n = self.n
+        if self.kernels.backend == 'numba':
+            return self._sample_compiled(t)
         i = np.clip(np.searchsorted(self.t, t, side='right') - 1, 0, self.t.size - 2)
         # A sample at a via time lies on the zero-length interval between the two limits:
         # move it to the next (proper) interval.
@@ -203,6 +208,22 @@ class NodeTrajectory:
         qdd = self.kernels.rhs(t, states)[:, idx.theta_dot(n)]
         return {'q': val[:, :n], 'qd': first[:, :n], 'qdd': qdd, 'z': val[:, n:],
                 'zd': first[:, n:], 'psi': psi}
+
+    def _sample_compiled(self, t):
+        """Return :meth:`sample`'s dict plus the hand position, velocity and acceleration."""
+        n, count = self.n, t.size
+        out = {name: np.empty((count, n)) for name in ('q', 'qd', 'qdd', 'z', 'zd')}
+        out['psi'] = np.empty((count, 3 * n))
+        for name in ('hand', 'hand_velocity', 'hand_acceleration'):
+            out[name] = np.empty((count, 2))
+        cost_j = np.zeros(1)
+        model = self.kernels.model
+        _sample_nb(self.t, self.y, self.dy, self.ddy, t, _HERMITE[4], _HERMITE[3], n,
+                   model.packed, model.has_force, out['q'], out['qd'], out['qdd'], out['z'],
+                   out['zd'], out['psi'], out['hand'], out['hand_velocity'],
+                   out['hand_acceleration'], cost_j)
+        out['cost_jerk'] = float(cost_j[0])
+        return out
 
 
 class TorqueChangeResult(OptimizeResult):
@@ -275,9 +296,12 @@ class TorqueChangeResult(OptimizeResult):
         q, qd, qdd = smp['q'], smp['qd'], smp['qdd']
         status = Status(status)
         if np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(qdd)):
-            hand = arm.forward_kinematics(q)
-            hand_vel = arm.hand_velocity(q, qd)
-            c_j = jerk_cost(t, acceleration=arm.hand_acceleration(q, qd, qdd))
+            if 'hand' in smp:
+                hand, hand_vel, c_j = smp['hand'], smp['hand_velocity'], smp['cost_jerk']
+            else:
+                hand = arm.forward_kinematics(q)
+                hand_vel = arm.hand_velocity(q, qd)
+                c_j = jerk_cost(t, acceleration=arm.hand_acceleration(q, qd, qdd))
         else:
             # A diverged iterate: keep its numbers, do not feed NaN to the arm's checks.
             hand = hand_vel = np.full((t.size, 2), np.nan)

@@ -1,0 +1,598 @@
+# Copyright 2026 mtc_planner developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The Newton iteration of :mod:`~mtc_planner.core.multiple_shooting`, compiled with numba.
+
+The same algorithm as :meth:`MultipleShooting.solve` with the numpy backend (batch
+integration of the segments and their forward-difference sensitivities, condensed Newton
+step, Deuflhard's error-oriented damping), written as one numba function so that the
+numba backend pays no Python overhead per iteration. The tests check the two against each
+other (:func:`test_core_mtc_solvers.test_numba_and_numpy_backends_agree`).
+
+Layout of the unknowns and residuals: see :class:`~mtc_planner.core.multiple_shooting.Layout`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mtc_planner.core import hamiltonian
+
+__all__ = ['AVAILABLE', 'solve_compiled']
+
+AVAILABLE = hamiltonian.numba is not None
+
+if AVAILABLE:
+    _njit = hamiltonian.numba.njit(cache=True, nogil=True, error_model='numpy')
+    _integrate = hamiltonian._integrate_nb
+
+    @_njit
+    def _kinematics(q, length, n, pos, jac):
+        # Hand position (2,) and Jacobian (2, n) of a planar chain.
+        phi = 0.0
+        pos[0] = 0.0
+        pos[1] = 0.0
+        for i in range(n):
+            phi += q[i]
+            c = np.cos(phi)
+            s = np.sin(phi)
+            pos[0] += length[i] * c
+            pos[1] += length[i] * s
+            jac[0, i] = -length[i] * s
+            jac[1, i] = length[i] * c
+        for i in range(n - 2, -1, -1):
+            jac[0, i] += jac[0, i + 1]
+            jac[1, i] += jac[1, i + 1]
+
+    @_njit
+    def _jt_nu_hessian(q, nu, length, n, jt_nu, hess):
+        # J^T nu (n,) and its symmetric derivative T^T diag(w) T, w_k = -L_k e_k . nu.
+        phi = 0.0
+        tail_w = np.empty(n)
+        jt = np.empty(n)
+        for i in range(n):
+            phi += q[i]
+            c = np.cos(phi)
+            s = np.sin(phi)
+            tail_w[i] = -length[i] * (c * nu[0] + s * nu[1])
+            jt[i] = length[i] * (-s * nu[0] + c * nu[1])
+        for i in range(n - 2, -1, -1):
+            tail_w[i] += tail_w[i + 1]
+            jt[i] += jt[i + 1]
+        for i in range(n):
+            jt_nu[i] = jt[i]
+            for j in range(n):
+                hess[i, j] = tail_w[max(i, j)]
+
+    @_njit
+    def _solve_small(a, b, x):
+        # Gaussian elimination with partial pivoting; returns False if singular.
+        size = b.size
+        mat = a.copy()
+        rhs = b.copy()
+        for col in range(size):
+            piv = col
+            best = abs(mat[col, col])
+            for r in range(col + 1, size):
+                if abs(mat[r, col]) > best:
+                    best = abs(mat[r, col])
+                    piv = r
+            if best == 0.0 or not np.isfinite(best):
+                return False
+            if piv != col:
+                for c in range(size):
+                    tmp = mat[col, c]
+                    mat[col, c] = mat[piv, c]
+                    mat[piv, c] = tmp
+                tmp = rhs[col]
+                rhs[col] = rhs[piv]
+                rhs[piv] = tmp
+            for r in range(col + 1, size):
+                f = mat[r, col] / mat[col, col]
+                if f != 0.0:
+                    for c in range(col, size):
+                        mat[r, c] -= f * mat[col, c]
+                    rhs[r] -= f * rhs[col]
+        for r in range(size - 1, -1, -1):
+            v = rhs[r]
+            for c in range(r + 1, size):
+                v -= mat[r, c] * x[c]
+            x[r] = v / mat[r, r]
+        for r in range(size):
+            if not np.isfinite(x[r]):
+                return False
+        return True
+
+    @_njit
+    def _evaluate(w, jac_wanted, n, P, K, seg_phase, seg_steps, seg_first, phase_steps,
+                  via_node, x0, xf, via, duration, scale, via_scale, length, ta, tb, prm,
+                  has_force, fd_step, starts, y_end, sens, sens_h, defects, terminal,
+                  via_rows, jump_hess, out):
+        # Integrate the segments (with sensitivities if jac_wanted) and form the residuals.
+        # out[0] = merit, out[1] = largest scaled residual, out[2] += rhs evaluations.
+        m = 6 * n
+        nn = m + 1
+        bounds = np.empty(P + 2)
+        bounds[0] = 0.0
+        for v in range(P):
+            bounds[v + 1] = w[3 * n + m * (K - 1) + 3 * v + 2]
+        bounds[P + 1] = duration
+        h = np.empty(K)
+        for k in range(K):
+            p = seg_phase[k]
+            h[k] = (bounds[p + 1] - bounds[p]) / phase_steps[p]
+        for k in range(K):
+            for i in range(nn):
+                starts[k, i] = 0.0
+        for i in range(3 * n):
+            starts[0, i] = x0[i]
+            starts[0, 3 * n + i] = w[i]
+        for k in range(1, K):
+            for i in range(m):
+                starts[k, i] = w[3 * n + m * (k - 1) + i]
+        with_h = 1 if P > 0 else 0
+        if jac_wanted:
+            rows = 0
+            for k in range(K):
+                rows += 1 + (3 * n if k == 0 else m) + with_h
+        else:
+            rows = K
+        y0 = np.empty((rows, nn))
+        hh = np.empty(rows)
+        steps = np.empty(rows, dtype=np.int64)
+        seg_row = np.empty(K, dtype=np.int64)
+        eps = np.empty(rows)
+        r = 0
+        for k in range(K):
+            seg_row[k] = r
+            for i in range(nn):
+                y0[r, i] = starts[k, i]
+            hh[r] = h[k]
+            steps[r] = seg_steps[k]
+            r += 1
+            if jac_wanted:
+                first = 3 * n if k == 0 else 0
+                for comp in range(first, m):
+                    for i in range(nn):
+                        y0[r, i] = starts[k, i]
+                    e = fd_step * max(abs(starts[k, comp]), scale[comp])
+                    y0[r, comp] += e
+                    eps[r] = e
+                    hh[r] = h[k]
+                    steps[r] = seg_steps[k]
+                    r += 1
+                if with_h:
+                    for i in range(nn):
+                        y0[r, i] = starts[k, i]
+                    eps[r] = fd_step * h[k]
+                    hh[r] = h[k] + eps[r]
+                    steps[r] = seg_steps[k]
+                    r += 1
+        ends = np.empty((rows, nn))
+        dummy = np.empty((1, 1, 1))
+        _integrate(y0, hh, steps, ta, tb, ends, dummy, False, n, prm, has_force)
+        nrhs = 0
+        for i in range(rows):
+            nrhs += steps[i] * tb.size
+        out[2] += nrhs
+        for k in range(K):
+            for i in range(nn):
+                y_end[k, i] = ends[seg_row[k], i]
+        finite = True
+        for k in range(K):
+            for i in range(nn):
+                if not (np.isfinite(y_end[k, i]) and np.isfinite(starts[k, i])):
+                    finite = False
+        if not finite:
+            out[0] = np.inf
+            out[1] = np.inf
+            return
+        if jac_wanted:
+            for k in range(K):
+                base = seg_row[k]
+                r = base + 1
+                first = 3 * n if k == 0 else 0
+                for a in range(m):
+                    for b in range(m):
+                        sens[k, a, b] = 0.0
+                for comp in range(first, m):
+                    for a in range(m):
+                        sens[k, a, comp] = (ends[r, a] - ends[base, a]) / eps[r]
+                    r += 1
+                if with_h:
+                    for a in range(m):
+                        sens_h[k, a] = (ends[r, a] - ends[base, a]) / eps[r]
+        # Residuals: defects (with the via jumps), terminal state, via conditions.
+        for k in range(K - 1):
+            for i in range(m):
+                defects[k, i] = y_end[k, i] - starts[k + 1, i]
+        jt_nu = np.empty(n)
+        hess = np.empty((n, n))
+        pos = np.empty(2)
+        jac = np.empty((2, n))
+        for v in range(P):
+            k = via_node[v]
+            nu = w[3 * n + m * (K - 1) + 3 * v:3 * n + m * (K - 1) + 3 * v + 2]
+            _jt_nu_hessian(y_end[k - 1, 0:n], nu, length, n, jt_nu, hess)
+            for i in range(n):
+                defects[k - 1, 3 * n + i] += jt_nu[i]
+                for j in range(n):
+                    jump_hess[v, i, j] = hess[i, j]
+        for i in range(3 * n):
+            terminal[i] = y_end[K - 1, i] - xf[i]
+        for v in range(P):
+            k = via_node[v]
+            _kinematics(starts[k, 0:n], length, n, pos, jac)
+            nu0 = w[3 * n + m * (K - 1) + 3 * v]
+            nu1 = w[3 * n + m * (K - 1) + 3 * v + 1]
+            vx = 0.0
+            vy = 0.0
+            for i in range(n):
+                vx += jac[0, i] * starts[k, n + i]
+                vy += jac[1, i] * starts[k, n + i]
+            via_rows[v, 0] = pos[0] - via[v, 0]
+            via_rows[v, 1] = pos[1] - via[v, 1]
+            via_rows[v, 2] = nu0 * vx + nu1 * vy
+        merit = 0.0
+        biggest = 0.0
+        for k in range(K - 1):
+            for i in range(m):
+                x = defects[k, i] / scale[i]
+                merit += x * x
+                biggest = max(biggest, abs(x))
+        for i in range(3 * n):
+            x = terminal[i] / scale[i]
+            merit += x * x
+            biggest = max(biggest, abs(x))
+        for v in range(P):
+            for i in range(3):
+                x = via_rows[v, i] / via_scale[i]
+                merit += x * x
+                biggest = max(biggest, abs(x))
+        if not (np.isfinite(merit) and np.isfinite(biggest)):
+            out[0] = np.inf
+            out[1] = np.inf
+            return
+        out[0] = 0.5 * merit
+        out[1] = biggest
+
+    @_njit
+    def _newton_step(w, n, P, K, seg_phase, phase_steps, via_node, length, starts, y_end,
+                     sens, sens_h, jump_hess, defects, terminal, via_rows, step):
+        # Condensed Newton step from the Jacobian (starts, y_end, sens, sens_h, jump_hess at
+        # w) and the residuals (defects, terminal, via_rows, possibly of a trial point).
+        m = 6 * n
+        nz = 3 * n + 3 * P
+        dh = np.zeros((P + 1, nz))
+        for v in range(P):
+            col = 3 * n + 3 * v + 2
+            dh[v, col] += 1.0 / phase_steps[v]
+            dh[v + 1, col] -= 1.0 / phase_steps[v + 1]
+        amaps = np.zeros((K, m, nz))
+        bmaps = np.zeros((K, m))
+        for i in range(3 * n):
+            amaps[0, 3 * n + i, i] = 1.0
+        a_end = np.zeros((m, nz))
+        b_end = np.zeros(m)
+        is_via = np.full(K + 1, -1, dtype=np.int64)
+        for v in range(P):
+            is_via[via_node[v]] = v
+        pos = np.empty(2)
+        jac = np.empty((2, n))
+        for k in range(K):
+            a_end[:, :] = sens[k] @ amaps[k]
+            b_end[:] = sens[k] @ bmaps[k]
+            if P > 0:
+                p = seg_phase[k]
+                for a in range(m):
+                    for c in range(nz):
+                        a_end[a, c] += sens_h[k, a] * dh[p, c]
+            if k == K - 1:
+                break
+            v = is_via[k + 1]
+            if v >= 0:
+                hess = jump_hess[v]
+                a_end[3 * n:4 * n, :] += hess @ a_end[0:n, :]
+                b_end[3 * n:4 * n] += hess @ b_end[0:n]
+                _kinematics(y_end[k, 0:n], length, n, pos, jac)
+                for i in range(n):
+                    a_end[3 * n + i, 3 * n + 3 * v] += jac[0, i]
+                    a_end[3 * n + i, 3 * n + 3 * v + 1] += jac[1, i]
+            amaps[k + 1] = a_end
+            for i in range(m):
+                bmaps[k + 1, i] = b_end[i] + defects[k, i]
+        mat = np.zeros((nz, nz))
+        rhs = np.zeros(nz)
+        for i in range(3 * n):
+            for c in range(nz):
+                mat[i, c] = a_end[i, c]
+            rhs[i] = -(terminal[i] + b_end[i])
+        jt_nu = np.empty(n)
+        hess = np.empty((n, n))
+        for v in range(P):
+            k = via_node[v]
+            q = starts[k, 0:n]
+            qd = starts[k, n:2 * n]
+            nu = w[3 * n + m * (K - 1) + 3 * v:3 * n + m * (K - 1) + 3 * v + 2]
+            _kinematics(q, length, n, pos, jac)
+            _jt_nu_hessian(q, nu, length, n, jt_nu, hess)
+            row = 3 * n + 3 * v
+            hqd = hess @ qd
+            for c in range(nz):
+                s0 = 0.0
+                s1 = 0.0
+                s2 = 0.0
+                for i in range(n):
+                    s0 += jac[0, i] * amaps[k, i, c]
+                    s1 += jac[1, i] * amaps[k, i, c]
+                    s2 += hqd[i] * amaps[k, i, c] + jt_nu[i] * amaps[k, n + i, c]
+                mat[row, c] = s0
+                mat[row + 1, c] = s1
+                mat[row + 2, c] = s2
+            vx = 0.0
+            vy = 0.0
+            b0 = 0.0
+            b1 = 0.0
+            b2 = 0.0
+            for i in range(n):
+                vx += jac[0, i] * qd[i]
+                vy += jac[1, i] * qd[i]
+                b0 += jac[0, i] * bmaps[k, i]
+                b1 += jac[1, i] * bmaps[k, i]
+                b2 += hqd[i] * bmaps[k, i] + jt_nu[i] * bmaps[k, n + i]
+            mat[row + 2, 3 * n + 3 * v] += vx
+            mat[row + 2, 3 * n + 3 * v + 1] += vy
+            rhs[row] = -(via_rows[v, 0] + b0)
+            rhs[row + 1] = -(via_rows[v, 1] + b1)
+            rhs[row + 2] = -(via_rows[v, 2] + b2)
+        zsol = np.empty(nz)
+        if not _solve_small(mat, rhs, zsol):
+            return False
+        for i in range(3 * n):
+            step[i] = zsol[i]
+        for k in range(1, K):
+            node = amaps[k] @ zsol
+            for i in range(m):
+                step[3 * n + m * (k - 1) + i] = node[i] + bmaps[k, i]
+        for v in range(P):
+            for i in range(3):
+                step[3 * n + m * (K - 1) + 3 * v + i] = zsol[3 * n + 3 * v + i]
+        return True
+
+    @_njit
+    def _rms(x, scale):
+        total = 0.0
+        for i in range(x.size):
+            r = x[i] / scale[i]
+            total += r * r
+        return np.sqrt(total / x.size)
+
+    @_njit
+    def _solve_nb(w, n, P, K, seg_phase, seg_steps, seg_first, phase_steps, via_node, x0, xf,
+                  via, duration, scale, via_scale, uscale, length, ta, tb, prm, has_force,
+                  fd_step, tol, maxiter, min_damping, max_shrink, theta_reuse, history,
+                  y_end_out):
+        # Returns (status, nit, nrhs); w is updated in place, history[i] = (residual, lam).
+        # Workspaces: j_* the point where the Jacobian in use was evaluated (w_j), r_* the
+        # residuals at the current iterate w, t_* a trial point.
+        m = 6 * n
+        nn = m + 1
+        size = w.size
+        kd = max(K - 1, 1)
+        pv = max(P, 1)
+        j_starts = np.empty((K, nn))
+        j_end = np.empty((K, nn))
+        j_sens = np.zeros((K, m, m))
+        j_sens_h = np.zeros((K, m))
+        j_def = np.zeros((kd, m))
+        j_term = np.zeros(3 * n)
+        j_via = np.zeros((pv, 3))
+        j_hess = np.zeros((pv, n, n))
+        w_j = w.copy()
+        r_def = np.zeros((kd, m))
+        r_term = np.zeros(3 * n)
+        r_via = np.zeros((pv, 3))
+        r_end = np.empty((K, nn))
+        t_starts = np.empty((K, nn))
+        t_end = np.empty((K, nn))
+        t_sens = np.zeros((K, m, m))
+        t_sens_h = np.zeros((K, m))
+        t_def = np.zeros((kd, m))
+        t_term = np.zeros(3 * n)
+        t_via = np.zeros((pv, 3))
+        t_hess = np.zeros((pv, n, n))
+        cur = np.zeros(3)
+        tri = np.zeros(3)
+        step = np.zeros(size)
+        simple = np.zeros(size)
+        work = np.zeros(size)
+        trial = np.zeros(size)
+        _evaluate(w, True, n, P, K, seg_phase, seg_steps, seg_first, phase_steps, via_node, x0,
+                  xf, via, duration, scale, via_scale, length, ta, tb, prm, has_force, fd_step,
+                  j_starts, j_end, j_sens, j_sens_h, j_def, j_term, j_via, j_hess, cur)
+        r_def[:, :] = j_def
+        r_term[:] = j_term
+        r_via[:, :] = j_via
+        r_end[:, :] = j_end
+        history[0, 0] = cur[1]
+        history[0, 1] = 0.0
+        nrhs = cur[2]
+        status = 1
+        nit = 0
+        if not np.isfinite(cur[0]):
+            status = 4
+        elif not _newton_step(w, n, P, K, seg_phase, phase_steps, via_node, length, j_starts,
+                              j_end, j_sens, j_sens_h, j_hess, j_def, j_term, j_via, step):
+            status = 3
+        lam = 1.0
+        theta = np.inf
+        while status == 1 and cur[1] > tol and nit < maxiter:
+            nit += 1
+            norm_step = _rms(step, uscale)
+            # Keep every phase above (1 - max_shrink) of its duration.
+            if P > 0:
+                prev_t = 0.0
+                prev_d = 0.0
+                for v in range(P + 1):
+                    t_v = duration if v == P else w[3 * n + m * (K - 1) + 3 * v + 2]
+                    d_v = 0.0 if v == P else step[3 * n + m * (K - 1) + 3 * v + 2]
+                    ddur = d_v - prev_d
+                    if ddur < 0.0:
+                        lam = min(lam, max_shrink * (t_v - prev_t) / -ddur)
+                    prev_t = t_v
+                    prev_d = d_v
+            reuse = theta < theta_reuse
+            reduced = False
+            with_jac = False
+            mu = 0.0
+            while True:
+                for i in range(size):
+                    trial[i] = w[i] + lam * step[i]
+                with_jac = (not reuse) and lam == 1.0
+                tri[2] = 0.0
+                _evaluate(trial, with_jac, n, P, K, seg_phase, seg_steps, seg_first,
+                          phase_steps, via_node, x0, xf, via, duration, scale, via_scale,
+                          length, ta, tb, prm, has_force, fd_step, t_starts, t_end, t_sens,
+                          t_sens_h, t_def, t_term, t_via, t_hess, tri)
+                nrhs += tri[2]
+                ok = np.isfinite(tri[0]) and _newton_step(
+                    w_j, n, P, K, seg_phase, phase_steps, via_node, length, j_starts, j_end,
+                    j_sens, j_sens_h, j_hess, t_def, t_term, t_via, simple)
+                if ok:
+                    theta = _rms(simple, uscale) / norm_step
+                    for i in range(size):
+                        work[i] = simple[i] - (1.0 - lam) * step[i]
+                    mu = 0.5 * norm_step * lam * lam / max(_rms(work, uscale), 1e-300)
+                else:
+                    theta = np.inf
+                    mu = 0.25 * lam
+                if theta >= 1.0 - lam / 4.0 and tri[1] > tol:
+                    if reuse:
+                        break
+                    lam = min(mu, 0.5 * lam)
+                    reduced = True
+                    if lam < min_damping:
+                        break
+                    continue
+                if (not reduced) and lam < 1.0 and min(1.0, mu) >= 4.0 * lam:
+                    lam = min(1.0, mu)
+                    reduced = True
+                    continue
+                break
+            if reuse and theta >= 1.0 - lam / 4.0 and tri[1] > tol:
+                # The kept Jacobian no longer contracts: evaluate a fresh one and retry.
+                cur[2] = 0.0
+                _evaluate(w, True, n, P, K, seg_phase, seg_steps, seg_first, phase_steps,
+                          via_node, x0, xf, via, duration, scale, via_scale, length, ta, tb,
+                          prm, has_force, fd_step, j_starts, j_end, j_sens, j_sens_h, j_def,
+                          j_term, j_via, j_hess, cur)
+                nrhs += cur[2]
+                w_j[:] = w
+                r_def[:, :] = j_def
+                r_term[:] = j_term
+                r_via[:, :] = j_via
+                r_end[:, :] = j_end
+                theta = np.inf
+                lam = 1.0
+                if not _newton_step(w, n, P, K, seg_phase, phase_steps, via_node, length,
+                                    j_starts, j_end, j_sens, j_sens_h, j_hess, j_def, j_term,
+                                    j_via, step):
+                    status = 3
+                    break
+                continue
+            if lam < min_damping:
+                status = 2
+                break
+            for i in range(size):
+                w[i] = trial[i]
+            cur[0] = tri[0]
+            cur[1] = tri[1]
+            r_def[:, :] = t_def
+            r_term[:] = t_term
+            r_via[:, :] = t_via
+            r_end[:, :] = t_end
+            history[nit, 0] = cur[1]
+            history[nit, 1] = lam
+            if cur[1] <= tol:
+                break
+            if (not with_jac) and theta < theta_reuse and lam == 1.0:
+                for i in range(size):
+                    step[i] = simple[i]          # keep the Jacobian
+                continue
+            if with_jac:
+                j_starts[:, :] = t_starts
+                j_end[:, :] = t_end
+                j_sens[:, :, :] = t_sens
+                j_sens_h[:, :] = t_sens_h
+                j_def[:, :] = t_def
+                j_term[:] = t_term
+                j_via[:, :] = t_via
+                j_hess[:, :, :] = t_hess
+            else:
+                cur[2] = 0.0
+                _evaluate(w, True, n, P, K, seg_phase, seg_steps, seg_first, phase_steps,
+                          via_node, x0, xf, via, duration, scale, via_scale, length, ta, tb,
+                          prm, has_force, fd_step, j_starts, j_end, j_sens, j_sens_h, j_def,
+                          j_term, j_via, j_hess, cur)
+                nrhs += cur[2]
+            w_j[:] = w
+            if not _newton_step(w, n, P, K, seg_phase, phase_steps, via_node, length,
+                                j_starts, j_end, j_sens, j_sens_h, j_hess, j_def, j_term,
+                                j_via, work):
+                status = 3
+                break
+            # Deuflhard's prediction of the next damping factor.
+            denom = _rms(simple - work, uscale) * _rms(work, uscale)
+            if denom == 0.0:
+                lam = 1.0
+            else:
+                lam = min(1.0, norm_step * _rms(simple, uscale) / denom * lam)
+            for i in range(size):
+                step[i] = work[i]
+        if cur[1] <= tol and np.isfinite(cur[0]):
+            status = 0
+        y_end_out[:, :] = r_end
+        return status, nit, nrhs
+
+
+def solve_compiled(solver, w):
+    """
+    Run the compiled Newton iteration for a set-up :class:`MultipleShooting` solver.
+
+    Parameters
+    ----------
+    solver : MultipleShooting
+        After ``_setup`` (mesh, scales); its kernels must be the numba backend.
+    w : ndarray
+        Initial unknowns; updated in place to the last iterate.
+
+    Returns
+    -------
+    status : int
+        As :class:`~mtc_planner.core.result.Status`.
+    nit : int
+        Newton iterations.
+    nrhs : int
+        Right-hand-side evaluations.
+    history : ndarray, shape (nit + 1, 2)
+        Largest scaled residual and damping factor per iterate.
+    y_end : ndarray, shape (K, 6n + 1)
+        Segment end states at the last iterate.
+
+    """
+    lay, prob = solver.layout, solver.problem
+    model = solver.kernels.model
+    n, P, K = prob.n, lay.n_via, lay.segments
+    history = np.zeros((solver.maxiter + 1, 2))
+    y_end = np.empty((K, 6 * n + 1))
+    via_node = np.array([lay.via_node(v) for v in range(P)], dtype=np.int64)
+    status, nit, nrhs = _solve_nb(
+        w, n, P, K, lay.seg_phase.astype(np.int64), lay.seg_steps.astype(np.int64),
+        lay.seg_first.astype(np.int64), lay.phase_steps.astype(np.int64), via_node,
+        np.ascontiguousarray(prob.x0, dtype=float), np.ascontiguousarray(prob.xf, dtype=float),
+        np.ascontiguousarray(prob.via.reshape(-1, 2), dtype=float), float(prob.duration),
+        solver.scale, solver.via_scale, solver.unknown_scale, model.length, solver.tableau.a,
+        solver.tableau.b, model.packed, model.has_force, solver.fd_step, solver.tol,
+        solver.maxiter, solver.min_damping, solver.max_shrink, solver.theta_reuse, history,
+        y_end)
+    return int(status), int(nit), int(nrhs), history[:nit + 1].copy(), y_end
