@@ -44,7 +44,7 @@ def test_demo_runs_and_cleans_up(tmp_path, ros_env):
     # The learning scenarios belong to the learning controller's tests; `make demo` runs them.
     proc = subprocess.run([sys.executable, '-m', 'mtc_planner.cli.demo', '--out',
                            str(tmp_path), '--scenario', 'plan_and_play'], env=ros_env,
-                          capture_output=True, text=True, timeout=180)
+                          capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     for line in ('movement     fig3f', 'C_T', 'final error', 'plot', 'recording'):
         assert line in proc.stdout

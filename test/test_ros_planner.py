@@ -41,6 +41,9 @@ pytestmark = pytest.mark.ros
 
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 TIMEOUT = 60.0
+# A planner is on the graph once its kernels are compiled; on a cold numba cache (a fresh
+# checkout, or kernels just edited) that compilation alone takes tens of seconds on 2 cores.
+START_TIMEOUT = 300.0
 
 
 class System:
@@ -71,7 +74,7 @@ class System:
             'mtc_planner.ros.planner', *args, **parameters), name='planner')
         self.sim = self.group.start(self.group.module(
             'mtc_planner.ros.arm_sim', real_time=False), name='arm_sim')
-        self.graph.wait_for_service(ComputePlan, 'compute_plan', timeout=TIMEOUT)
+        self.graph.wait_for_service(ComputePlan, 'compute_plan', timeout=START_TIMEOUT)
         self.graph.spin_until(lambda: self.requests.get_subscription_count() > 0,
                               'the planner on plan_request', TIMEOUT)
         self.graph.spin_until(lambda: self.node.count_publishers('plan_result') > 0,
@@ -365,7 +368,7 @@ def test_nodes_exit_cleanly_on_sigint_and_sigterm(system, tmp_path):
                           name='arm_sim2')
         graph = Graph(system.node, system.executor, extra.processes)
         # Relative names resolve in the namespace: these are the second pair's interfaces.
-        graph.wait_for_service(ComputePlan, '/extra/compute_plan', timeout=TIMEOUT)
+        graph.wait_for_service(ComputePlan, '/extra/compute_plan', timeout=START_TIMEOUT)
         graph.wait_for_publishers('/extra/joint_states', timeout=TIMEOUT)
         for node, name, expected in (('planner', 'duration', 0.65),
                                      ('arm_sim', 'payload_mass', 0.25)):

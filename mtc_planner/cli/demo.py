@@ -210,9 +210,10 @@ class Demo:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 
-    def spin_until(self, predicate, what):
+    def spin_until(self, predicate, what, timeout=None):
         """Spin until `predicate()` is truthy and return it; DemoError after the timeout."""
-        deadline = time.monotonic() + self.timeout
+        timeout = self.timeout if timeout is None else timeout
+        deadline = time.monotonic() + timeout
         while True:
             value = predicate()
             if value:
@@ -222,11 +223,22 @@ class Demo:
                 raise DemoError(f'waiting for {what}: {dead[0].name} exited with '
                                 f'{dead[0].popen.returncode}:\n{dead[0].tail()}')
             if time.monotonic() > deadline:
-                raise DemoError(f'waiting for {what}: nothing after {self.timeout} s')
+                raise DemoError(f'waiting for {what}: nothing after {timeout} s')
             self.executor.spin_once(timeout_sec=0.02)
 
-    def wait_ready(self, topics):
-        """Wait until every node is on the graph, its services answer and `topics` are recorded."""
+    def wait_ready(self, topics, timeout):
+        """
+        Wait until every node is on the graph, its services answer and `topics` are recorded.
+
+        Parameters
+        ----------
+        topics : sequence of str
+            Topics the recorder (if started) must have subscribed to.
+        timeout : float
+            Bound of each wait, s: the planner appears once its compiled kernels are loaded,
+            which on a cold cache means compiling them.
+
+        """
         from mtc_planner_msgs.action import PlanMovement
         from mtc_planner_msgs.srv import ResetArm
         from rclpy.action import ActionClient
@@ -234,18 +246,20 @@ class Demo:
         names = {c.name for c in self.children}
         self.spin_until(lambda: names <= {n for n, _ in
                                           self.node.get_node_names_and_namespaces()},
-                        f'nodes {sorted(names)} on the graph')
+                        f'nodes {sorted(names)} on the graph', timeout)
         self.reset_client = self.node.create_client(ResetArm, 'reset')
-        self.spin_until(self.reset_client.service_is_ready, 'the simulator\'s reset service')
+        self.spin_until(self.reset_client.service_is_ready, 'the simulator\'s reset service',
+                        timeout)
         self.plan_client = ActionClient(self.node, PlanMovement, 'plan_movement')
-        self.spin_until(self.plan_client.server_is_ready, 'the planner\'s plan_movement action')
+        self.spin_until(self.plan_client.server_is_ready, 'the planner\'s plan_movement action',
+                        timeout)
         if self.bag_dir is not None:
             for topic in topics:
                 resolved = self.node.resolve_topic_name(topic)
                 self.spin_until(
                     lambda t=resolved: any(i.node_name == 'recorder' for i in
                                            self.node.get_subscriptions_info_by_topic(t)),
-                    f'the recorder on {resolved}')
+                    f'the recorder on {resolved}', timeout)
 
     def call(self, client, request, what):
         """Call a service and return its response (DemoError on timeout)."""
@@ -634,6 +648,9 @@ def build_parser():
                         help='movement of Uno et al. (1989) to plan (default: fig3f, T4 -> T6)')
     parser.add_argument('--timeout', type=float, default=60.0, metavar='S',
                         help='bound of every wait, s (default 60)')
+    parser.add_argument('--startup-timeout', type=float, default=300.0, metavar='S',
+                        help='bound of the wait for the nodes to come up, s (default 300: a '
+                             'first run compiles the solver kernels)')
     parser.add_argument('--scenario', action='append', choices=[s.name for s in SCENARIOS],
                         help='run only this scenario (repeat for several; default: all, in '
                              'order)')
@@ -651,9 +668,12 @@ def _on_sigterm(signum, frame):
 def main(argv=None):
     """Run the demo; return the exit status (see the module docstring)."""
     args = build_parser().parse_args(argv)
-    if not (math.isfinite(args.timeout) and args.timeout > 0):
-        sys.stderr.write(f'mtc-demo: error: --timeout must be positive, got {args.timeout}\n')
-        return 2
+    for name in ('timeout', 'startup_timeout'):
+        value = getattr(args, name)
+        if not (math.isfinite(value) and value > 0):
+            sys.stderr.write(f'mtc-demo: error: --{name.replace("_", "-")} must be positive, '
+                             f'got {value}\n')
+            return 2
     stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
     out_dir = Path(args.out).resolve() / f'demo-{stamp}'
     suffix = 1
@@ -670,7 +690,7 @@ def main(argv=None):
         demo.start_system()
         print(f'mtc-demo: started {", ".join(c.name for c in demo.children)}; waiting for '
               'them on the ROS graph', flush=True)
-        demo.wait_ready(RECORDED_TOPICS)
+        demo.wait_ready(RECORDED_TOPICS, args.startup_timeout)
         for scenario in SCENARIOS:
             if args.scenario and scenario.name not in args.scenario:
                 continue
