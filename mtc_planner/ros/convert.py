@@ -58,6 +58,9 @@ STATUS_NAMES = {STATUS_SUCCESS: 'success', STATUS_INVALID_REQUEST: 'invalid requ
                 STATUS_INTERNAL_ERROR: 'internal error', STATUS_CANCELLED: 'cancelled'}
 _ELBOWS = ('positive', 'negative')
 _NS_PER_S = 1_000_000_000
+# Shortest movement accepted, s (the planner's duration parameter's lower bound): the closed
+# form's cost scales as T^-5 and overflows, or divides by zero, for absurdly short ones.
+MIN_DURATION = 1e-3
 
 
 # =========================================================================== time stamps
@@ -258,6 +261,8 @@ def plan_spec_from_request(msg, defaults, start_joints=None):
         duration = defaults.duration
     if duration < 0.0:
         raise _invalid(f'duration must be positive, got {duration} s')
+    if duration < MIN_DURATION:
+        raise _invalid(f'duration must be at least {MIN_DURATION} s, got {duration} s')
     if duration > defaults.max_duration:
         raise _invalid(f'duration must be at most {defaults.max_duration} s, got {duration} s')
     dt = _finite_number('sample_period', msg.sample_period)
