@@ -61,6 +61,13 @@ _NS_PER_S = 1_000_000_000
 # Shortest movement accepted, s (the planner's duration parameter's lower bound): the closed
 # form's cost scales as T^-5 and overflows, or divides by zero, for absurdly short ones.
 MIN_DURATION = 1e-3
+# Largest environment a request may ask for (the simulator's parameter bounds): beyond them the
+# torques overflow to infinity instead of failing with a message.
+MAX_STIFFNESS = 1e5   # N/m
+MAX_GRAVITY = 100.0   # m/s^2, per component
+MAX_PAYLOAD = 100.0   # kg
+# Largest arm parameter a request may give (SI units; the planner's arm.* parameter range).
+MAX_ARM_VALUE = 1e3
 
 
 # =========================================================================== time stamps
@@ -203,6 +210,9 @@ def _arm_params(msg, default):
                            f'got {arr.size}')
         if not np.all(np.isfinite(arr)):
             raise _invalid(f'arm.{name} must be finite, got {arr.tolist()}')
+        if np.any(np.abs(arr) > MAX_ARM_VALUE):
+            raise _invalid(f'arm.{name} entries must be at most {MAX_ARM_VALUE:g} in size (the '
+                           f'planner parameters\' range), got {arr.tolist()}')
     if np.any(arrays['length'] <= 0):
         raise _invalid(f'arm.length must be positive, got {arrays["length"].tolist()} m')
     try:
@@ -282,11 +292,19 @@ def plan_spec_from_request(msg, defaults, start_joints=None):
     stiffness = _finite_number('spring_stiffness', msg.spring_stiffness)
     if stiffness < 0.0:
         raise _invalid(f'spring_stiffness must be >= 0, got {stiffness} N/m')
+    if stiffness > MAX_STIFFNESS:
+        raise _invalid(f'spring_stiffness must be at most {MAX_STIFFNESS:g} N/m, got '
+                       f'{stiffness} N/m')
     anchor = _plane('spring_anchor', msg.spring_anchor)
     gravity = _plane('gravity', msg.gravity)
+    if np.any(np.abs(gravity) > MAX_GRAVITY):
+        raise _invalid(f'gravity components must be at most {MAX_GRAVITY:g} m/s^2 in size, '
+                       f'got {gravity.tolist()} m/s^2')
     payload = _finite_number('payload_mass', msg.payload_mass)
     if payload < 0.0:
         raise _invalid(f'payload_mass must be >= 0, got {payload} kg')
+    if payload > MAX_PAYLOAD:
+        raise _invalid(f'payload_mass must be at most {MAX_PAYLOAD:g} kg, got {payload} kg')
     params = _arm_params(msg.arm, defaults.params)
     arm = Arm(params, gravity=gravity, payload_mass=payload,
               hand_force=Spring(stiffness, anchor) if stiffness > 0.0 else None)
