@@ -61,7 +61,7 @@ def plan_min_jerk(problem: MovementProblem, **options) -> MinJerkPlan:
     ------
     ValueError
         For arms other than two-link (the hand path needs inverse kinematics), an unknown
-        option, or a hand path through a kinematic singularity.
+        option, or a hand path through a kinematic singularity or out of the workspace.
 
     """
     unknown = sorted(set(options) - {'method', 'tol', 'maxiter'})
@@ -74,7 +74,14 @@ def plan_min_jerk(problem: MovementProblem, **options) -> MinJerkPlan:
     t0 = time.perf_counter()
     res = minimum_jerk(problem.hand_start, problem.hand_goal, problem.duration,
                        via=problem.via if problem.n_via else None, dt=problem.dt, **options)
-    joints = joint_trajectory(res, problem.arm, elbow=problem.elbow)
+    try:
+        joints = joint_trajectory(res, problem.arm, elbow=problem.elbow)
+    except ValueError as exc:
+        # The straight (or via-point) hand path can cross the hole round the shoulder even
+        # when its ends are reachable: say which path, not only which sample.
+        raise ValueError(f"model 'min-jerk': the hand path from start to goal"
+                         f"{' through the via points' if problem.n_via else ''} leaves the "
+                         f'workspace: {exc}') from None
     t = joints.t
     rates = np.gradient(joints.torque, t, axis=0, edge_order=2)
     status = Status.CONVERGED if res.success else Status.MAXITER
