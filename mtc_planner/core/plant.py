@@ -22,11 +22,23 @@ Three ways in:
 - :class:`ArmStepper` advances one step at a time towards torque setpoints (real time);
 - :class:`ModelPlant` implements the learning controller's ``Plant`` interface, raising
   :class:`SimulationError` on a guard, and runs batches of rollouts vectorised.
+
+Two backends give the same results to round-off (``backend`` of :func:`simulate` and
+:class:`ModelPlant`, as in :mod:`~mtc_planner.core.hamiltonian`): a numba-compiled loop over
+the whole profile, for an :class:`~mtc_planner.core.arm.Arm` without a hand force or with a
+:class:`~mtc_planner.core.forces.Spring` (any number of links, gravity, payload, viscosity),
+and the Python loop over the arm's ``state_derivative`` (any model, any hand force). 'auto'
+picks the compiled one where it applies; ``MTC_PLANNER_NO_NUMBA=1`` hides numba. The
+compiled loop evaluates eq. 5.3 with the torque-change solvers' compiled field (eq. 5.6 with
+the costate ``(0, 0, u)``, which stays constant and leaves the state part equal to eq. 5.3),
+so the dynamics are written once. Call :func:`warmup` where a process starts so that the
+compilation (or the load from numba's on-disk cache) does not land on the first rollout.
 """
 
 from __future__ import annotations
 
 import enum
+import functools
 import math
 from dataclasses import dataclass
 from typing import Optional
@@ -34,8 +46,15 @@ from typing import Optional
 import numpy as np
 from scipy.optimize import OptimizeResult
 
+from mtc_planner.core import hamiltonian
+from mtc_planner.core.arm import Arm
+from mtc_planner.core.forces import Spring
+
 __all__ = ['PlantLimits', 'SimulationStatus', 'SimulationError', 'SimulationResult',
-           'simulate', 'ArmStepper', 'ModelPlant']
+           'simulate', 'ArmStepper', 'ModelPlant', 'BACKENDS', 'warmup']
+
+# 'auto' (compiled where it applies), 'numba' (compiled or ValueError), 'numpy' (Python loop).
+BACKENDS = hamiltonian.BACKENDS
 
 # Default divergence bound on |theta|, |theta_dot| and |z| (rad, rad/s, N m): far beyond any
 # arm movement, well below overflow, so a blow-up is caught while it is still finite.
@@ -122,6 +141,21 @@ class PlantLimits:
         return torque, velocity, lower, upper, float(self.divergence)
 
 
+@functools.lru_cache(maxsize=64)
+def _resolved_cached(limits: PlantLimits, n: int) -> tuple:
+    return limits.resolved(n)
+
+
+def _resolve(limits: Optional[PlantLimits], n: int) -> tuple:
+    """Return ``limits.resolved(n)`` (default limits for None), cached when hashable."""
+    limits = limits or PlantLimits()
+    try:
+        # The simulator node passes the same limits every 20 steps; resolving costs more.
+        return _resolved_cached(limits, n)
+    except TypeError:  # array-valued fields are unhashable
+        return limits.resolved(n)
+
+
 class SimulationResult(OptimizeResult):
     """
     Outcome of :func:`simulate` (a :class:`scipy.optimize.OptimizeResult`).
@@ -197,12 +231,37 @@ def _check_dt(dt) -> float:
     return dt
 
 
-def _check_profile(n: int, x0, t, z) -> tuple:
-    """Validate one or a batch of rollouts; return x0 (m, 3n), t (N,), z (m, N, n)."""
+def _valid_profile(n: int, x0, t, z) -> Optional[tuple]:
+    """Return :func:`_check_profile`'s arrays, C-contiguous, if it would pass, else None."""
+    try:
+        t = np.ascontiguousarray(t, dtype=float)
+        x0 = np.ascontiguousarray(np.atleast_2d(x0), dtype=float)
+        z = np.ascontiguousarray(z, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    z = z[None] if z.ndim == 2 else z
+    if t.ndim == 1 and t.size >= 2 and x0.ndim == 2 and x0.shape[1] == 3 * n and \
+            z.shape == (x0.shape[0], t.size, n) and _profile_valid_nb(x0, t, z, _Z0_RTOL):
+        return x0, t, z
+    return None
+
+
+def _check_profile(n: int, x0, t, z, compiled: bool = False) -> tuple:
+    """
+    Validate one or a batch of rollouts; return x0 (m, 3n), t (N,), z (m, N, n).
+
+    ``compiled`` checks valid input with one compiled call (a fifth of the numpy checks'
+    cost on 20-step blocks) and leaves the error messages to the numpy checks.
+    """
+    if compiled:
+        valid = _valid_profile(n, x0, t, z)
+        if valid is not None:
+            return valid
     t = np.asarray(t, dtype=float)
     if t.ndim != 1 or t.size < 2:
         raise ValueError(f't must be a 1-D array of at least 2 times, got shape {t.shape}')
-    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+    # Strictly increasing with finite ends is all finite; a NaN fails the comparison.
+    if not ((t[1:] > t[:-1]).all() and math.isfinite(t[0]) and math.isfinite(t[-1])):
         raise ValueError('t must be finite and strictly increasing')
     x0 = np.atleast_2d(np.asarray(x0, dtype=float))
     z = np.asarray(z, dtype=float)
@@ -212,18 +271,184 @@ def _check_profile(n: int, x0, t, z) -> tuple:
     if z.shape != (x0.shape[0], t.size, n):
         raise ValueError(f'z must have shape ({t.size}, {n}) or ({x0.shape[0]}, {t.size}, '
                          f'{n}) to match t and x0, got {z.shape}')
-    if not (np.all(np.isfinite(x0)) and np.all(np.isfinite(z))):
+    if not (np.isfinite(x0).all() and np.isfinite(z).all()):
         raise ValueError('x0 and z must be finite')
     z0 = x0[:, 2 * n:]
-    if np.any(np.abs(z[:, 0] - z0) > _Z0_RTOL * (1.0 + np.abs(z0))):
+    if (np.abs(z[:, 0] - z0) > _Z0_RTOL * (1.0 + np.abs(z0))).any():
         raise ValueError('z[0] must equal the initial torque x0[2n:]')
     return x0, t, z
 
 
-def _integrate(arm, x0: np.ndarray, t: np.ndarray, z: np.ndarray, dt: float,
-               limits: tuple) -> tuple:
+# The last arm given to _compiled_model and its coefficients: the simulator node calls
+# simulate every 20 steps with one arm, and make_kernels hashes the arm by value each time.
+_last_compiled = (None, None)
+
+
+def _compiled_model(arm, backend: str):
     """
-    Integrate m rollouts.
+    Return the compiled kernels' coefficients of ``arm``, or None for the Python loop.
+
+    Raises ValueError for an unknown backend, or 'numba' where the compiled loop cannot run.
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f'backend must be one of {BACKENDS}, got {backend!r}')
+    if backend == 'numpy':
+        return None
+    global _last_compiled
+    last_arm, last_model = _last_compiled
+    if arm is last_arm:
+        return last_model
+    # Exact types: a subclass may override the dynamics that the compiled field restates.
+    fits = type(arm) is Arm and type(arm.hand_force) in (type(None), Spring)
+    if hamiltonian.HAVE_NUMBA and fits:
+        model = hamiltonian.make_kernels(arm, 'numba').model
+        _last_compiled = (arm, model)
+        return model
+    if backend == 'numba':
+        raise ValueError('backend numba needs numba and an Arm without a hand force or with a '
+                         f'Spring, got {type(arm).__name__} with '
+                         f'{type(getattr(arm, "hand_force", None)).__name__}')
+    return None
+
+
+if hamiltonian.HAVE_NUMBA:
+    _rhs_any = hamiltonian._rhs_any  # noqa: SLF001 - the one compiled copy of the dynamics
+    _njit = hamiltonian.numba.njit(cache=True, nogil=True, error_model='numpy')
+
+    @_njit
+    def _guarded_nb(x, n, torque, velocity, lower, upper, divergence):
+        # _violation's predicates on the states x (m, >= 3n): whether any guard trips.
+        for b in range(x.shape[0]):
+            for i in range(3 * n):
+                if not np.isfinite(x[b, i]) or abs(x[b, i]) > divergence:
+                    return True
+            for i in range(n):
+                q, qd = x[b, i], x[b, n + i]
+                if abs(x[b, 2 * n + i]) > torque[i] or abs(qd) > velocity[i] or \
+                        q < lower[i] or q > upper[i]:
+                    return True
+        return False
+
+    @_njit
+    def _profile_valid_nb(x0, t, z, rtol):
+        # The value checks of _check_profile (shapes already checked): True when all pass.
+        for k in range(t.size):
+            if not np.isfinite(t[k]) or (k > 0 and not t[k] > t[k - 1]):
+                return False
+        for v in x0.ravel():
+            if not np.isfinite(v):
+                return False
+        for v in z.ravel():
+            if not np.isfinite(v):
+                return False
+        n = z.shape[2]
+        for b in range(x0.shape[0]):
+            for i in range(n):
+                z0 = x0[b, 2 * n + i]
+                if abs(z[b, 0, i] - z0) > rtol * (1.0 + abs(z0)):
+                    return False
+        return True
+
+    @_njit
+    def _integrate_nb(x0, t, z, dt, slack, n, prm, has_force, torque, velocity, lower, upper,
+                      divergence, out, x):
+        # The Python loop of _integrate, _rk4 and _violation, step for step. Each row is an
+        # augmented state (theta, theta_dot, z, psi = (0, 0, u), c) of hamiltonian's field;
+        # only its first 3n entries are stepped. Returns (steps, failing interval, failure
+        # time), the interval -1 on success and -2 for a guarded x0; x receives the last
+        # states reached (at a failure: every row's state after the failing step); the rows
+        # of out not reached are NaN.
+        m = x0.shape[0]
+        nx = 3 * n
+        w = 6 * n + 1
+        x[:, :] = x0
+        if _guarded_nb(x0, n, torque, velocity, lower, upper, divergence):
+            out[:, :, :] = np.nan
+            return 0, -2, t[0]
+        out[:, 0, :] = x0
+        y = np.zeros((m, w))
+        y[:, :nx] = x0
+        kk = np.empty(4 * w)
+        arg = np.empty(w)
+        ws = np.empty(13 * n + 3 * n * n)
+        steps = 0
+        for k in range(t.size - 1):
+            span = t[k + 1] - t[k]
+            pieces = max(1, int(np.ceil(span / dt - slack)))
+            h = span / pieces
+            for b in range(m):
+                for i in range(n):
+                    y[b, 5 * n + i] = (z[b, k + 1, i] - z[b, k, i]) / span
+            for j in range(pieces):
+                nonfinite = False
+                for b in range(m):
+                    yb = y[b]
+                    _rhs_any(yb, kk, 0, n, prm, has_force, ws)
+                    for st in range(1, 4):
+                        c = 1.0 if st == 3 else 0.5
+                        arg[nx:] = yb[nx:]
+                        for i in range(nx):
+                            arg[i] = yb[i] + (c * h) * kk[(st - 1) * w + i]
+                            if not np.isfinite(arg[i]):
+                                nonfinite = True
+                        if nonfinite:
+                            break
+                        _rhs_any(arg, kk, st * w, n, prm, has_force, ws)
+                    if nonfinite:
+                        break
+                    for i in range(nx):
+                        yb[i] = yb[i] + (h / 6.0) * (kk[i] + 2.0 * kk[w + i]
+                                                     + 2.0 * kk[2 * w + i] + kk[3 * w + i])
+                # As in _rk4: a non-finite stage in any row makes the whole batch NaN.
+                if nonfinite:
+                    y[:, :nx] = np.nan
+                for b in range(m):
+                    for i in range(n):
+                        y[b, 2 * n + i] = z[b, k + 1, i] if j + 1 == pieces else \
+                            z[b, k, i] + ((j + 1) / pieces) * (z[b, k + 1, i] - z[b, k, i])
+                steps += 1
+                if _guarded_nb(y, n, torque, velocity, lower, upper, divergence):
+                    x[:, :] = y[:, :nx]
+                    out[:, k + 1:, :] = np.nan
+                    return steps, k, t[k] + (j + 1) * h
+            out[:, k + 1, :] = y[:, :nx]
+        x[:, :] = y[:, :nx]
+        return steps, -1, np.nan
+
+
+def _integrate_compiled(model, out: np.ndarray, x0: np.ndarray, t: np.ndarray,
+                        z: np.ndarray, dt: float, limits: tuple) -> tuple:
+    """Run :func:`_integrate` compiled, with the same results to round-off."""
+    n = model.n
+    x = np.empty_like(x0)
+    steps, k, t_fail = _integrate_nb(x0, t, z, dt, _STEP_SLACK, n, model.packed,
+                                     model.has_force, *limits, out, x)
+    if k == -1:
+        return out, SimulationStatus.OK, math.nan, -1, '', int(steps)
+    # The kernel's guards are _violation's, so this names the same guard, row and value.
+    status, row, message = _violation(x, n, limits)
+    return out, status, float(t_fail), row, message, int(steps)
+
+
+def warmup() -> None:
+    """
+    Compile the compiled RK4 loop (or load it from numba's on-disk cache) now.
+
+    Call it where a process starts (a node's configure), so that the first rollout does not
+    pay for it (seconds cold, about 0.1 to 0.5 s from the cache). Without numba it does
+    nothing.
+    """
+    if not hamiltonian.HAVE_NUMBA:
+        return
+    arm = Arm(hand_force=Spring(1.0, (0.0, 0.0)))
+    simulate(arm, np.r_[0.3, 1.6, 0.0, 0.0, 0.0, 0.0], np.array([0.0, 1e-3]),
+             np.zeros((2, 2)), backend='numba')
+
+
+def _integrate(arm, x0: np.ndarray, t: np.ndarray, z: np.ndarray, dt: float,
+               limits: tuple, model=None) -> tuple:
+    """
+    Integrate m rollouts, compiled when ``model`` (from :func:`_compiled_model`) is given.
 
     Returns
     -------
@@ -235,6 +460,8 @@ def _integrate(arm, x0: np.ndarray, t: np.ndarray, z: np.ndarray, dt: float,
     """
     n = arm.n
     m = x0.shape[0]
+    if model is not None:
+        return _integrate_compiled(model, np.empty((m, t.size, 3 * n)), x0, t, z, dt, limits)
     out = np.full((m, t.size, 3 * n), np.nan)
     status, row, message = _violation(x0, n, limits)
     if status != SimulationStatus.OK:
@@ -260,8 +487,8 @@ def _integrate(arm, x0: np.ndarray, t: np.ndarray, z: np.ndarray, dt: float,
     return out, SimulationStatus.OK, math.nan, -1, '', steps
 
 
-def simulate(arm, x0, t, z, dt: float = 1e-3,
-             limits: Optional[PlantLimits] = None) -> SimulationResult:
+def simulate(arm, x0, t, z, dt: float = 1e-3, limits: Optional[PlantLimits] = None, *,
+             backend: str = 'auto') -> SimulationResult:
     """
     Play the torque profile ``z`` on ``arm`` from ``x0`` with fixed-step RK4.
 
@@ -280,6 +507,8 @@ def simulate(arm, x0, t, z, dt: float = 1e-3,
         Largest RK4 step, s (default 1 ms, the simulator's 1 kHz).
     limits : PlantLimits, optional
         Guards; default: divergence only.
+    backend : {'auto', 'numba', 'numpy'}
+        Compiled or Python loop (see the module docstring); the same results to round-off.
 
     Returns
     -------
@@ -289,12 +518,14 @@ def simulate(arm, x0, t, z, dt: float = 1e-3,
 
     """
     dt = _check_dt(dt)
-    limits = (limits or PlantLimits()).resolved(arm.n)
+    model = _compiled_model(arm, backend)
+    limits = _resolve(limits, arm.n)
     x0 = np.asarray(x0, dtype=float)
     if x0.ndim != 1:
         raise ValueError(f'x0 must have shape ({3 * arm.n},), got {x0.shape}')
-    x0b, t, zb = _check_profile(arm.n, x0, t, z)
-    states, status, t_fail, _, message, steps = _integrate(arm, x0b, t, zb, dt, limits)
+    x0b, t, zb = _check_profile(arm.n, x0, t, z, compiled=model is not None)
+    states, status, t_fail, _, message, steps = _integrate(arm, x0b, t, zb, dt, limits,
+                                                           model)
     ok = status == SimulationStatus.OK
     return SimulationResult(
         t=np.array(t), states=states[0], success=ok, status=status,
@@ -321,7 +552,7 @@ class ArmStepper:
 
     def __init__(self, arm, x0, t0: float = 0.0, limits: Optional[PlantLimits] = None):
         self.arm = arm
-        self._limits = (limits or PlantLimits()).resolved(arm.n)
+        self._limits = _resolve(limits, arm.n)
         self.reset(x0, t0)
 
     @property
@@ -393,6 +624,8 @@ class ModelPlant:
         Largest RK4 step, s (default 1 ms).
     limits : PlantLimits, optional
         Guards; a violation raises :class:`SimulationError`.
+    backend : {'auto', 'numba', 'numpy'}
+        Compiled or Python loop, as in :func:`simulate`.
 
     Attributes
     ----------
@@ -401,10 +634,12 @@ class ModelPlant:
 
     """
 
-    def __init__(self, arm, dt: float = 1e-3, limits: Optional[PlantLimits] = None):
+    def __init__(self, arm, dt: float = 1e-3, limits: Optional[PlantLimits] = None, *,
+                 backend: str = 'auto'):
         self.arm = arm
         self.dt = _check_dt(dt)
-        self._limits = (limits or PlantLimits()).resolved(arm.n)
+        self._limits = _resolve(limits, arm.n)
+        self._model = _compiled_model(arm, backend)
         self.rollouts = 0
 
     def rollout(self, x0, t, z) -> np.ndarray:
@@ -416,10 +651,10 @@ class ModelPlant:
 
     def rollout_batch(self, x0, t, z) -> np.ndarray:
         """Run m rollouts at once: ``x0`` (m, 3n), ``z`` (m, N, n) -> states (m, N, 3n)."""
-        x0, t, z = _check_profile(self.arm.n, x0, t, z)
+        x0, t, z = _check_profile(self.arm.n, x0, t, z, compiled=self._model is not None)
         self.rollouts += x0.shape[0]
         states, status, t_fail, rollout, message, _ = _integrate(
-            self.arm, x0, t, z, self.dt, self._limits)
+            self.arm, x0, t, z, self.dt, self._limits, self._model)
         if status != SimulationStatus.OK:
             raise SimulationError(status, f'rollout {rollout} of {x0.shape[0]}: {message}',
                                   t_fail)
