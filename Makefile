@@ -52,7 +52,9 @@ demo: setup
 	$(BIN)/mtc-demo --out runs
 
 bench: setup
-	$(BIN)/python bench/run_all.py --out bench/results.json
+	$(BIN)/python bench/run_all.py --out bench/results.json; rc=$$?; \
+		$(BIN)/python bench/render_readme.py --results bench/results.json --readme README.md; \
+		exit $$rc
 
 soak: setup
 	$(BIN)/python bench/soak.py --out bench/soak_report.json

@@ -1,0 +1,173 @@
+# Copyright 2026 mtc_planner developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The speed targets of issue 9, judged from a results document, with what limits a missed one.
+
+:func:`evaluate` returns one row per target: the target, the measured figure, whether it is
+met (None when the figure is missing) and, where it is missed, what limits it, written from
+the measurements themselves (the profiles and component timings in the results), so the
+explanation cannot go stale.
+"""
+
+from __future__ import annotations
+
+__all__ = ['evaluate', 'project_row', 'FREE_TARGET_MS', 'OTHER_TARGET_MS', 'NUMPY_TARGET_MS',
+           'CASADI_FACTOR', 'MINJERK_RATE', 'NODE_P50_MS', 'SIM_FACTOR', 'LEARN_WALL_S',
+           'FIRST_REQUEST_MS']
+
+FREE_TARGET_MS = 0.5        # free point-to-point solve, numba, at 0.01 mm
+CASADI_FACTOR = 100.0       # ... and this many times faster than CasADi/IPOPT's solve alone
+OTHER_TARGET_MS = 2.0       # via-point, large and spring movements
+NUMPY_TARGET_MS = 5.0       # every movement without numba
+MINJERK_RATE = 50_000.0     # minimum-jerk point-to-point plans per second
+NODE_P50_MS = 5.0           # planner node, torque-change request, end to end
+SIM_FACTOR = 100.0          # simulator real-time factor
+LEARN_WALL_S = 10.0         # learning controller converged within
+# A first request within this of sending is not paying for compilation (numba compiles in
+# seconds), ms.
+FIRST_REQUEST_MS = 100.0
+ACCURACY_MM = 0.01
+
+
+def project_row(rows, movement: str, method: str = 'msn'):
+    """Return the row of ``method`` on ``movement`` from a list of project rows, or None."""
+    for row in rows or ():
+        if row.get('movement') == movement and row.get('method') == method:
+            return row
+    return None
+
+
+def _median(row):
+    return None if row is None or 'time' not in row else row['time']['median_ms']
+
+
+def _profile_text(profile, count: int = 3) -> str:
+    if not profile:
+        return ''
+    parts = [f"{100 * p['share']:.0f} % {p['function']}" for p in profile[:count]]
+    return 'cProfile own time: ' + ', '.join(parts)
+
+
+def _solver_limit(row) -> str:
+    if row is None:
+        return 'no measurement'
+    if not row.get('same_problem'):
+        return f"did not solve the problem (converged {row.get('converged')})"
+    text = f"{row['nit']} Newton iterations, {row['samples']} output samples"
+    build = row.get('problem_build')
+    if build:
+        text += f"; building the MovementProblem adds {build['median_ms']:.2f} ms"
+    prof = _profile_text(row.get('profile'))
+    return f'{text}; {prof}' if prof else text
+
+
+def _row(target, measured, met, limit='', unit=''):
+    return {'target': target, 'measured': measured, 'unit': unit, 'met': met,
+            'limit': '' if met else limit}
+
+
+def _solver_targets(res) -> list:
+    out = []
+    numba = res.get('solvers', {})
+    numpy_ = res.get('solvers_numpy', {})
+    project = numba.get('project', [])
+    free = project_row(project, 'free')
+    t_free = _median(free)
+    accurate = free is not None and free.get('path_diff_mm', 1e9) <= ACCURACY_MM
+    backend = free.get('backend') if free else None
+    out.append(_row(f'free point-to-point solve <= {FREE_TARGET_MS} ms at {ACCURACY_MM} mm '
+                    f'(backend {backend})', t_free,
+                    None if t_free is None else bool(t_free <= FREE_TARGET_MS and accurate),
+                    _solver_limit(free), 'ms'))
+    casadi = next((r for r in numba.get('baselines', []) if r.get('movement') == 'free'
+                   and r.get('variant', '').startswith('solve alone')), None)
+    t_casadi = _median(casadi)
+    factor = None if t_free is None or t_casadi is None else t_casadi / t_free
+    out.append(_row(f'free solve >= {CASADI_FACTOR:g} x faster than CasADi/IPOPT solve alone',
+                    factor, None if factor is None else bool(factor >= CASADI_FACTOR),
+                    f'CasADi/IPOPT solve alone {t_casadi:.1f} ms against {t_free:.2f} ms'
+                    if factor else 'no measurement', 'x'))
+    for key in ('via', 'large', 'spring'):
+        row = project_row(project, key)
+        t = _median(row)
+        ok = None if t is None else bool(t <= OTHER_TARGET_MS
+                                         and row['path_diff_mm'] <= ACCURACY_MM)
+        out.append(_row(f'{key} movement solve <= {OTHER_TARGET_MS} ms', t, ok,
+                        _solver_limit(row), 'ms'))
+    rows = numpy_.get('project', [])
+    worst, worst_key, all_ok = None, None, bool(rows)
+    for key in ('free', 'via', 'large', 'spring'):
+        row = project_row(rows, key)
+        t = _median(row)
+        if t is None or not row.get('same_problem'):
+            all_ok = False
+            continue
+        if worst is None or t > worst:
+            worst, worst_key = t, key
+    met = None if worst is None else bool(all_ok and worst <= NUMPY_TARGET_MS)
+    out.append(_row(f'without numba every movement solves <= {NUMPY_TARGET_MS} ms (slowest)',
+                    worst, met, f'slowest: {worst_key}; ' + _solver_limit(
+                        project_row(rows, worst_key)) if worst_key else 'no measurement',
+                    'ms'))
+    return out
+
+
+def evaluate(res: dict) -> list:
+    """
+    Return the targets of issue 9 judged on the results document ``res``.
+
+    Returns
+    -------
+    list of dict
+        ``target`` (text), ``measured`` (number or None), ``unit``, ``met`` (bool or None
+        when not measured) and ``limit`` (what limits a missed target, from the results).
+
+    """
+    out = _solver_targets(res)
+    mj = res.get('minjerk', {}).get('point_to_point', {})
+    rate = mj.get('spline', {}).get('plans_per_s')
+    out.append(_row(f'minimum-jerk point-to-point plans >= {MINJERK_RATE:,.0f} /s', rate,
+                    None if rate is None else bool(rate >= MINJERK_RATE),
+                    _profile_text(mj.get('profile')) or 'no profile', '/s'))
+    node = res.get('planner_node', {})
+    tc = node.get('min-torque-change', {})
+    p50 = tc.get('sequential', {}).get('p50_ms')
+    solve = tc.get('solve_time_p50_ms')
+    out.append(_row(f'planner node torque-change request p50 <= {NODE_P50_MS} ms end to end',
+                    p50, None if p50 is None else bool(p50 <= NODE_P50_MS),
+                    f'the solve is {solve:.2f} ms of it (node-reported p50); the rest is DDS '
+                    'transport, executor wake-ups and message conversion' if solve else '',
+                    'ms'))
+    first = node.get('first_request_ms')
+    out.append(_row(f'first request pays no compilation (first-request latency <= '
+                    f'{FIRST_REQUEST_MS:g} ms)', first,
+                    None if first is None else bool(first <= FIRST_REQUEST_MS),
+                    'the first request is slower than any later one: lazy initialisation '
+                    'on the first request', 'ms'))
+    sim = res.get('simulator', {})
+    factor = sim.get('real_time_factor')
+    core = sim.get('core_plant', {})
+    limit = ''
+    if core:
+        limit = (f"the core plant alone (no ROS) runs at {core['real_time_factor']:.1f} x real "
+                 f"time; {_profile_text(core.get('profile'))}")
+    out.append(_row(f'simulator >= {SIM_FACTOR:g} x real time (1 kHz, publishing)', factor,
+                    None if factor is None else bool(factor >= SIM_FACTOR), limit, 'x'))
+    learn = res.get('learning', {})
+    wall = learn.get('in_process', {}).get('wall', {}).get('median_ms')
+    wall = None if wall is None else wall / 1e3
+    ok = learn.get('in_process', {}).get('correct')
+    out.append(_row(f'learning controller converged within {LEARN_WALL_S:g} s (in process)',
+                    wall, None if wall is None else bool(ok and wall <= LEARN_WALL_S),
+                    _profile_text(learn.get('in_process', {}).get('profile')), 's'))
+    ros = learn.get('over_ros', {})
+    if ros.get('available'):
+        wall = ros.get('wall_time_s')
+        limit = (f"{ros.get('rollouts')} rollouts of the simulator, which runs at "
+                 f"{factor:.1f} x real time" if factor else '')
+        out.append(_row(f'learning controller converged within {LEARN_WALL_S:g} s (ilc_node '
+                        'on arm_sim_node over DDS)', wall,
+                        None if wall is None else bool(ros.get('converged')
+                                                       and wall <= LEARN_WALL_S),
+                        limit, 's'))
+    return out

@@ -1,0 +1,163 @@
+# Copyright 2026 mtc_planner developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Smoke test of the benchmarks (bench/): every benchmark's correctness checks on tiny sizes.
+
+No timing is asserted: the checks that the methods solved the same problem, the baselines'
+dynamics and solutions, the minimum-jerk oracles, the learning run's optimum, the node round
+trips and the simulator's executed states, the verdicts and the README rendering.
+"""
+
+from pathlib import Path
+import sys
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from bench import harness, render_readme, solvers, verdicts  # noqa: E402
+from bench.baselines import casadi_collocation, solve_bvp  # noqa: E402
+from mtc_planner.core.arm import Arm  # noqa: E402
+from mtc_planner.core.forces import Spring  # noqa: E402
+from mtc_planner.core.hamiltonian import KernelModel  # noqa: E402
+
+
+@pytest.fixture(scope='module')
+def free():
+    problem = harness.bench_problem('free')
+    return problem, solvers.reference(problem)
+
+
+@pytest.mark.parametrize('arm', [
+    Arm(gravity=(0.0, 9.81), payload_mass=0.3, hand_force=Spring(70.0, (0.0, 0.2))),
+    Arm(harness.three_link_params(), gravity=(1.0, -3.0), hand_force=Spring(20.0, (0.1, 0.3))),
+], ids=['two_link_gravity_spring_payload', 'three_link'])
+def test_casadi_dynamics_equal_the_arm(arm):
+    rng = np.random.default_rng(7)
+    f = casadi_collocation.arm_dynamics(KernelModel.from_arm(arm))
+    n = arm.n
+    for _ in range(5):
+        x = rng.uniform(-1.0, 1.0, 3 * n)
+        u = rng.uniform(-1.0, 1.0, n)
+        xdot = np.array(f(x, u)).ravel()
+        qdd = arm.forward_dynamics(x[:n], x[n:2 * n], x[2 * n:])
+        np.testing.assert_allclose(xdot, np.r_[x[n:2 * n], qdd, u], rtol=1e-10, atol=1e-10)
+
+
+def test_collocation_baseline_solves_the_same_problem(free):
+    problem, ref = free
+    hs = casadi_collocation.HermiteSimpson(problem, intervals=40, expand=False)
+    res = hs.solve()
+    check = solvers.check_solution(problem, res, ref)
+    assert check['same_problem'], check
+    assert check['path_diff_mm'] < 0.01
+
+
+def test_collocation_baseline_via_point_time_is_free():
+    problem = harness.via_problem(1)
+    ref = solvers.reference(problem)
+    res = casadi_collocation.HermiteSimpson(problem, intervals=40, expand=False).solve()
+    assert solvers.check_solution(problem, res, ref)['same_problem']
+    assert res.via_times[0] == pytest.approx(ref.via_times[0], abs=1e-4)
+
+
+def test_solve_bvp_baseline_with_a_via_point():
+    problem = harness.via_problem(1)
+    ref = solvers.reference(problem)
+    res = solve_bvp.solve_state_costate_bvp(problem, tol=1e-5)
+    check = solvers.check_solution(problem, res, ref)
+    assert check['same_problem'], check
+    assert res.via_times[0] == pytest.approx(ref.via_times[0], abs=1e-6)
+
+
+def test_the_check_rejects_another_problem(free):
+    problem, ref = free
+    other = harness.sweep_problem(0.6)
+    res = solvers.reference(other)
+    check = solvers.check_solution(problem, res, ref)
+    assert not check['same_problem']
+    assert check['ct_rel_diff'] > solvers.CT_RTOL
+
+
+def test_project_rows_check_before_timing():
+    rows = solvers.project_rows(['free'], repeats=2, budget_s=0.1, profile=False)
+    methods = {r['method']: r for r in rows}
+    assert methods['msn']['same_problem'] and methods['msn']['path_diff_mm'] < 0.01
+    assert methods['msn']['time']['repeats'] >= 1
+    assert methods['shooting']['same_problem']
+
+
+def test_scaling_axes_include_three_links():
+    problem = harness.three_link_problem(3)
+    assert problem.n == 3
+    row = solvers._scaling_row('links', 3, problem, repeats=1, budget_s=0.1,
+                               with_casadi=False)
+    assert row['same_problem'], row
+
+
+def test_minjerk_oracles():
+    from bench import minjerk_rate
+    assert minjerk_rate._check_point_to_point(harness.sweep_problem(0.5)) < 1e-12
+    assert minjerk_rate._check_via(harness.via_problem(3)) < 1e-9
+
+
+def test_learning_in_process_reaches_the_optimum():
+    from bench.learning import learning_in_process
+    out = learning_in_process(quick=True)
+    assert out['correct'], out
+
+
+def test_summary_quartiles():
+    s = harness.summary([0.001, 0.002, 0.003, 0.004, 0.005])
+    assert (s['median_ms'], s['q1_ms'], s['q3_ms'], s['min_ms'], s['max_ms']) == \
+        pytest.approx((3.0, 2.0, 4.0, 1.0, 5.0))
+
+
+def _results(free_ms, casadi_ms):
+    row = {'movement': 'free', 'method': 'msn', 'backend': 'numba', 'nit': 3, 'samples': 501,
+           'path_diff_mm': 1e-4, 'same_problem': True, 'time': harness.summary([free_ms / 1e3])}
+    cas = {'movement': 'free', 'method': 'casadi-hs', 'variant': 'solve alone (SX)',
+           'same_problem': True, 'time': harness.summary([casadi_ms / 1e3])}
+    return {'solvers': {'project': [row], 'baselines': [cas]}}
+
+
+def test_verdicts_judge_the_figures():
+    met = verdicts.evaluate(_results(0.4, 50.0))
+    assert met[0]['met'] is True and met[1]['met'] is True
+    missed = verdicts.evaluate(_results(0.9, 50.0))
+    assert missed[0]['met'] is False and missed[1]['met'] is False
+    assert '3 Newton iterations' in missed[0]['limit']
+    assert all(row['met'] is None for row in met[2:])
+
+
+def test_render_between_the_markers():
+    res = {**_results(0.9, 50.0), 'date': 'today', 'machine': {'cpu': 'cpu'}, 'versions': {}}
+    res['targets'] = verdicts.evaluate(res)
+    section = render_readme.render(res)
+    assert '**missed**' in section and '| free | msn |' in section
+    text = f'# x\n\n## Benchmarks\n\n{render_readme.BEGIN}\nold\n{render_readme.END}\ntail\n'
+    out = render_readme.replace_section(text, section)
+    assert 'old' not in out and out.endswith(f'{render_readme.END}\ntail\n')
+    assert render_readme.replace_section(out, section) == out
+    with pytest.raises(ValueError):
+        render_readme.replace_section('# no markers\n', section)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_planner_node_round_trips():
+    from bench import ros_bench
+    out = ros_bench.planner_latency(sequential=2, burst=3)
+    assert out['correct'], out['errors']
+    assert out['min-torque-change']['burst']['requests'] == 3
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_simulator_executes_the_profile():
+    from bench import ros_bench
+    out = ros_bench.simulator_speed(duration=0.3, repeats=1)
+    assert out['correct'], out['runs']
