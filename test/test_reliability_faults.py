@@ -69,8 +69,8 @@ def test_planner_killed_and_restarted(ros_processes, ros_graph, tmp_path):
     assert second.running() and 'while-down' not in second.output()
 
 
-def test_unwritable_recording_leaves_the_other_nodes_running(ros_processes, ros_graph,
-                                                            tmp_path):
+def test_unwritable_recording_leaves_the_other_nodes_running(
+        ros_processes, ros_graph, tmp_path):
     blocker = tmp_path / 'a_file'
     blocker.write_text('not a folder')
     recorder = ros_processes.start(ros_processes.module(
