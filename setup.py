@@ -12,6 +12,7 @@ package_name = 'mtc_planner'
 console_scripts = [
     'planner_node = mtc_planner.ros.planner:main',
     'arm_sim_node = mtc_planner.ros.arm_sim:main',
+    'ilc_node = mtc_planner.ros.ilc:main',
     'mtc-request = mtc_planner.cli.request:main',
     'mtc-demo = mtc_planner.cli.demo:main',
     'mtc-reproduce = mtc_planner.cli.reproduce:main',

@@ -29,19 +29,22 @@ Stamps are (sec, nanosec) pairs; times in s are float64 arrays, samples on axis 
 
 from dataclasses import dataclass, field, replace
 import math
+import struct
+
 import numpy as np
 
 from mtc_planner.core.arm import Arm, ArmParams
 from mtc_planner.core.forces import Spring
 from mtc_planner.core.problem import MovementProblem
-from mtc_planner.ros.cdr import CdrReader, CdrWriter, Field
+from mtc_planner.ros.cdr import ENCAPSULATION, CdrError, CdrReader, CdrWriter, Field
 
 __all__ = [
     'JOINT_NAMES', 'MODELS', 'RequestError', 'PlannerDefaults', 'PlanSpec',
     'plan_spec_from_request', 'PlanOutcome', 'plan_result_msg', 'outcome_from_msg',
     'encode_plan_result', 'decode_plan_result', 'TrajectoryArrays', 'trajectory_arrays',
     'joint_trajectory_msg', 'encode_joint_trajectory', 'decode_joint_trajectory',
-    'joint_state_msg', 'joint_state_arrays', 'JointStateEncoder', 'PointStampedEncoder',
+    'joint_state_msg', 'joint_state_arrays', 'decode_joint_state', 'JointStateSample',
+    'JointStateEncoder', 'PointStampedEncoder',
     'ClockEncoder', 'hand_points', 'stamp_from_seconds', 'seconds_from_stamp',
     'stamps_from_seconds', 'STATUS_NAMES',
 ]
@@ -68,6 +71,9 @@ MAX_GRAVITY = 100.0   # m/s^2, per component
 MAX_PAYLOAD = 100.0   # kg
 # Largest arm parameter a request may give (SI units; the planner's arm.* parameter range).
 MAX_ARM_VALUE = 1e3
+# JointState header: stamp (sec, nanosec) and the frame id's length; a sequence length.
+_TIME_AND_LENGTH = struct.Struct('<iII')
+_UINT32 = struct.Struct('<I')
 
 
 # =========================================================================== time stamps
@@ -854,6 +860,91 @@ def joint_state_arrays(msg, names=JOINT_NAMES, require=('position',)):
             raise ValueError(f'{attr} must be finite, got {values.tolist()}')
         out.append(values)
     return tuple(out)
+
+
+@dataclass(frozen=True, eq=False)
+class JointStateSample:
+    """
+    A serialised ``sensor_msgs/JointState`` read back as arrays (:func:`decode_joint_state`).
+
+    Attributes
+    ----------
+    frame_id : str
+        Header frame id (the rollout id for the simulator's samples).
+    stamp_ns : int
+        Header stamp, ns.
+    names : list of str
+    position, velocity, effort : ndarray, shape (m,)
+        As sent (rad, rad/s, N m), in the order of `names`; empty when the field is.
+
+    """
+
+    frame_id: str
+    stamp_ns: int
+    names: list
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+
+
+def decode_joint_state(data, frame_id=None):
+    """
+    Read a serialised ``JointState`` (a raw subscription's bytes) into arrays.
+
+    Read with ``struct`` at the offsets the CDR alignment rules give (a few microseconds, for
+    1 kHz streams read in Python).
+
+    Parameters
+    ----------
+    data : bytes
+        CDR bytes.
+    frame_id : str, optional
+        Only this header frame id is wanted: any other returns None after reading the header
+        alone (a cheap filter).
+
+    Returns
+    -------
+    JointStateSample or None
+
+    Raises
+    ------
+    CdrError
+        If the data is malformed.
+
+    """
+    if bytes(data[:4]) != ENCAPSULATION:
+        raise CdrError('not little-endian plain CDR (encapsulation header '
+                       f'{bytes(data[:4]).hex()})')
+    try:
+        sec, nanosec, length = _TIME_AND_LENGTH.unpack_from(data, 4)
+        at = 16 + length
+        frame = bytes(data[16:at - 1])
+        if frame_id is not None and frame != frame_id.encode('utf-8'):
+            return None
+        # Offsets below count from the payload start (byte 4), where CDR alignment applies.
+        at += -(at - 4) % 4
+        (count,) = _UINT32.unpack_from(data, at)
+        at += 4
+        names = []
+        for _ in range(count):
+            at += -(at - 4) % 4
+            (length,) = _UINT32.unpack_from(data, at)
+            names.append(bytes(data[at + 4:at + 3 + length]).decode('utf-8'))
+            at += 4 + length
+        arrays = []
+        for _ in range(3):
+            at += -(at - 4) % 4
+            (count,) = _UINT32.unpack_from(data, at)
+            at += 4
+            if count:
+                at += -(at - 4) % 8
+            arrays.append(np.frombuffer(data, dtype='<f8', count=count, offset=at).copy())
+            at += 8 * count
+    except (struct.error, ValueError) as error:
+        raise CdrError(f'malformed JointState: {error}') from None
+    return JointStateSample(frame_id=frame.decode('utf-8'), stamp_ns=sec * _NS_PER_S + nanosec,
+                            names=names, position=arrays[0], velocity=arrays[1],
+                            effort=arrays[2])
 
 
 class _BatchEncoder:
