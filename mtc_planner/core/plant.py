@@ -38,7 +38,6 @@ compilation (or the load from numba's on-disk cache) does not land on the first 
 from __future__ import annotations
 
 import enum
-import functools
 import math
 from dataclasses import dataclass
 from typing import Optional
@@ -141,19 +140,36 @@ class PlantLimits:
         return torque, velocity, lower, upper, float(self.divergence)
 
 
-@functools.lru_cache(maxsize=64)
-def _resolved_cached(limits: PlantLimits, n: int) -> tuple:
-    return limits.resolved(n)
+# Resolved limits by value (see _resolve), at most _RESOLVED_MAX entries.
+_RESOLVED = {}
+_RESOLVED_MAX = 64
+
+
+def _value_key(value):
+    """Return a hashable key of a limit's value (arrays by dtype, shape and bytes)."""
+    if isinstance(value, np.ndarray):
+        return value.dtype.str, value.shape, value.tobytes()
+    return value
 
 
 def _resolve(limits: Optional[PlantLimits], n: int) -> tuple:
-    """Return ``limits.resolved(n)`` (default limits for None), cached when hashable."""
+    """Return ``limits.resolved(n)`` (default limits for None), cached by value."""
     limits = limits or PlantLimits()
+    # The simulator node passes the same limits every 20 steps, and resolving them costs
+    # several times a compiled 20-step block.
+    key = (n, limits.torque, limits.velocity, limits.position_lower, limits.position_upper,
+           limits.divergence)
     try:
-        # The simulator node passes the same limits every 20 steps; resolving costs more.
-        return _resolved_cached(limits, n)
-    except TypeError:  # array-valued fields are unhashable
+        key = tuple(_value_key(v) for v in key)
+        resolved = _RESOLVED.get(key)
+    except TypeError:  # a list or another unhashable value
         return limits.resolved(n)
+    if resolved is None:
+        resolved = limits.resolved(n)
+        if len(_RESOLVED) >= _RESOLVED_MAX:
+            _RESOLVED.clear()
+        _RESOLVED[key] = resolved
+    return resolved
 
 
 class SimulationResult(OptimizeResult):
