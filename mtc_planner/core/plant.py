@@ -451,7 +451,7 @@ def warmup() -> None:
     Compile the compiled RK4 loop (or load it from numba's on-disk cache) now.
 
     Call it where a process starts (a node's configure), so that the first rollout does not
-    pay for it (seconds cold, about 0.1 to 0.5 s from the cache). Without numba it does
+    pay for it (11 s cold here, 0.5 s from the cache under load). Without numba it does
     nothing.
     """
     if not hamiltonian.HAVE_NUMBA:
