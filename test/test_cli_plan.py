@@ -12,6 +12,7 @@ import yaml
 
 from mtc_planner.cli import plan as cli
 from mtc_planner.core.arm import ArmParams
+from mtc_planner.core.hamiltonian import HAVE_NUMBA
 from mtc_planner.core.mtc import plan_min_torque_change
 
 MOVE = ['--start', '0.075', '0.45', '--goal', '0.075', '0.30', '--duration', '0.6']
@@ -63,10 +64,15 @@ def test_json_matches_the_library(tmp_path, capsys):
     assert len(doc['t']) == 301
 
 
+@pytest.mark.skipif(not HAVE_NUMBA, reason='the paper scheme at 10 ms steps takes ~10 s '
+                    'without numba; test_core_mtc_solvers covers it there')
 def test_repeat_reports_the_median_and_method_selects_the_solver(tmp_path, capsys):
-    rc, doc, _ = _run([*MOVE, '--repeat', '3', '--method', 'shooting'], tmp_path, capsys)
+    # The paper's scheme steps at the sampling period: 10 ms keeps it quick without numba.
+    rc, doc, _ = _run([*MOVE, '--repeat', '3', '--method', 'shooting', '--dt', '0.01'],
+                      tmp_path, capsys)
     assert rc == 0
     assert doc['solver']['repeat'] == 3 and doc['solver']['method'] == 'shooting'
+    assert len(doc['t']) == 61
     assert doc['solver']['iterations'] > 10
 
 

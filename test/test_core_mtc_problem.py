@@ -145,7 +145,7 @@ def test_non_convergence_warns_and_reports():
     assert not res.success and not res.converged and res.status == Status.MAXITER
     assert res.nit == 1 and 'iteration limit' in res.message
     with pytest.warns(RuntimeWarning, match='iteration limit'):
-        res = plan_min_torque_change(_problem(), method='shooting', maxiter=3)
+        res = plan_min_torque_change(_problem(), method='shooting', maxiter=3, max_step=0.01)
     assert not res.success and len(res.history) == 4
 
 

@@ -23,12 +23,21 @@ from mtc_planner.core.arm import Arm, ArmParams
 from mtc_planner.core.forces import CallableForce, Spring
 from mtc_planner.core.hamiltonian import HAVE_NUMBA, idx
 from mtc_planner.core.metrics import torque_change_cost
-from mtc_planner.core.mtc import plan_min_torque_change
+from mtc_planner.core.mtc import plan_min_torque_change, solver_for
 from mtc_planner.core.planner import plan
 from mtc_planner.core.problem import MovementProblem
 from mtc_planner.core.targets import MOVEMENTS
 
 needs_numba = pytest.mark.skipif(not HAVE_NUMBA, reason='numba not available')
+# The paper's scheme integrates at the 1 ms sampling period; without numba that takes
+# seconds per solve, so the numpy leg uses 10 ms RK4 steps (as accurate as needed here).
+SHOOTING = {} if HAVE_NUMBA else {'max_step': 0.01}
+
+
+def _slow_without_numba(test):
+    """Mark ``test`` slow when numba is missing (its numpy kernels take seconds there)."""
+    return test if HAVE_NUMBA else pytest.mark.slow(test)
+
 
 
 def _problem(name, **kw) -> MovementProblem:
@@ -42,7 +51,8 @@ def _problem(name, **kw) -> MovementProblem:
 @functools.lru_cache(maxsize=None)
 def _solved(name, method='msn'):
     """Solve a paper movement once per test session."""
-    return plan_min_torque_change(_problem(name), method=method)
+    options = SHOOTING if method == 'shooting' else {}
+    return plan_min_torque_change(_problem(name), method=method, **options)
 
 
 @pytest.mark.parametrize('name', sorted(MOVEMENTS))
@@ -63,6 +73,7 @@ def test_fast_solver_converges_on_every_paper_movement_and_beats_min_jerk(name):
         np.testing.assert_allclose(hand, v, atol=1e-8)
 
 
+@_slow_without_numba
 def test_paper_scheme_converges_from_zero_with_slowdown_04():
     # Fig. 9: T3 -> T6 from alpha = 0 with gamma = 0.4.
     res = _solved('fig9', 'shooting')
@@ -76,14 +87,17 @@ def test_paper_scheme_converges_from_zero_with_slowdown_04():
     assert np.all(np.diff(tail) < 0)
     np.testing.assert_allclose(tail[1:] / tail[:-1], 0.6, atol=0.05)
     # "The optimal trajectory was almost perfectly realized by the tenth iteration."
-    best = _solved('fig9')
-    tenth = hist[10]['hand']
-    assert np.max(np.linalg.norm(tenth - best.hand, axis=1)) < 5e-3
-    assert np.max(np.linalg.norm(hist[0]['hand'] - best.hand, axis=1)) > 0.1
-    assert len(hist) == res.nit + 1 and hist[0]['t'].shape == (601,)
+    best = _solved('fig9').nodes.sample(hist[10]['t'])['q']
+    best = res.problem.arm.forward_kinematics(best)
+    assert np.max(np.linalg.norm(hist[10]['hand'] - best, axis=1)) < 5e-3
+    assert np.max(np.linalg.norm(hist[0]['hand'] - best, axis=1)) > 0.1
+    assert len(hist) == res.nit + 1
+    assert hist[0]['t'][-1] == pytest.approx(res.problem.duration)
+    assert hist[0]['hand'].shape == (hist[0]['t'].size, 2)
 
 
 @pytest.mark.parametrize('name', ['fig9', 'fig4', 'fig6c', 'fig7a_payload'])
+@_slow_without_numba
 def test_paper_scheme_and_fast_solver_agree(name):
     paper, fast = _solved(name, 'shooting'), _solved(name)
     assert paper.success and fast.success
@@ -95,7 +109,9 @@ def test_paper_scheme_and_fast_solver_agree(name):
 @pytest.mark.parametrize('name', ['fig3c', 'fig4', 'fig5c', 'fig6c', 'fig7a'])
 def test_mesh_refinement_changes_cost_by_less_than_1e4(name):
     coarse = _solved(name)
-    fine = plan_min_torque_change(_problem(name), max_step=0.05, min_steps=6)
+    default = solver_for(_problem(name))
+    fine = plan_min_torque_change(_problem(name), max_step=default.max_step / 2,
+                                  min_steps=2 * default.min_steps)
     assert fine.success
     assert fine.cost_torque_change == pytest.approx(coarse.cost_torque_change, rel=1e-4)
     assert np.max(np.linalg.norm(fine.hand - coarse.hand, axis=1)) < 1e-5
@@ -251,7 +267,7 @@ def test_several_via_points():
 @pytest.mark.parametrize('name', ['fig5b', 'fig6c'])
 def test_numba_and_numpy_backends_agree(name):
     prob = _problem(name)
-    same = dict(steps_per_segment=1)
+    same = dict(integrator='dop853', max_step=0.1, steps_per_segment=1)
     a = plan_min_torque_change(prob, backend='numba', **same)
     b = plan_min_torque_change(prob, backend='numpy', **same)
     assert a.backend == 'numba' and b.backend == 'numpy'
@@ -268,9 +284,10 @@ def test_callable_force_matches_the_spring():
     k, anchor = mv.spring_stiffness, np.array(mv.spring_anchor)
     force = CallableForce(lambda p, v, t: -k * (p - anchor), jac_p=lambda p, v, t: -k * np.eye(2),
                           jac_v=lambda p, v, t: np.zeros((2, 2)), vectorized=False)
-    res = plan_min_torque_change(_problem('fig6c', arm=Arm(hand_force=force)))
+    mesh = dict(integrator='dop853', max_step=0.1, steps_per_segment=1)
+    res = plan_min_torque_change(_problem('fig6c', arm=Arm(hand_force=force)), **mesh)
     assert res.success and res.backend == 'numpy'
-    ref = _solved('fig6c')
+    ref = plan_min_torque_change(_problem('fig6c'), **mesh)
     np.testing.assert_allclose(res.hand, ref.hand, atol=1e-8)
 
 

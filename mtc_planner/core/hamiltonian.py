@@ -401,6 +401,9 @@ def integrate_numpy(model: KernelModel, y0, t0, h, nsteps, tableau: Tableau, rec
 if numba is not None:
     # error_model='numpy': no zero-division checks (the inertia matrix is positive definite).
     _njit = numba.njit(cache=True, nogil=True, error_model='numpy')
+    # The two-link field is inlined where it is called (a call passes its arrays with a
+    # reference-count update each, as much as the field itself costs); the n-link one is not
+    # (inlining it everywhere doubles the compile time).
     _njit_inline = numba.njit(cache=True, nogil=True, error_model='numpy', inline='always')
 
     @_njit_inline
@@ -485,7 +488,7 @@ if numba is not None:
         out[oo + 11] = -l1
         out[oo + 12] = 0.5 * (y[10] * y[10] + y[11] * y[11])
 
-    @_njit_inline
+    @_njit
     def _rhs_general(y, out, oo, n, prm, has_force, ws):
         # n links; ws holds 13 vectors of n and the matrices D, S, M (n x n each).
         c = prm[0:n * n].reshape((n, n))
@@ -759,17 +762,6 @@ if numba is not None:
                 jac[i, j] = (fp[i] - fm[i]) / (2.0 * step)
 
     @_njit
-    def _fastest_rate_nb(states, n, prm, has_force, step):
-        jac = np.empty((2 * n, 2 * n))
-        rate = 0.0
-        for k in range(states.shape[0]):
-            _state_jacobian_nb(states[k], n, prm, has_force, step, jac)
-            eig = np.linalg.eigvals(jac.astype(np.complex128))
-            for e in eig:
-                rate = max(rate, abs(e))
-        return rate
-
-    @_njit
     def _sample_nb(node_t, y, dy, ddy, ts, w4, w3, n, prm, has_force, q, qd, qdd, z, zd, psi,
                    hand, hand_vel, hand_acc, cost_j):
         # Septic Hermite of theta and z, quintic of psi, accelerations by forward dynamics,
@@ -938,9 +930,6 @@ class Kernels:
 
         """
         states = np.ascontiguousarray(states, dtype=float)
-        if self.backend == 'numba':
-            return float(_fastest_rate_nb(states, self.model.n, self.model.packed,
-                                          self.model.has_force, step))
         jac = np.stack([self.state_jacobian(x, step) for x in states])
         return float(np.max(np.abs(np.linalg.eigvals(jac))))
 

@@ -279,28 +279,47 @@ if AVAILABLE:
             is_via[via_node[v]] = v
         pos = np.empty(2)
         jac = np.empty((2, n))
+        tmp_row = np.empty(nz)
         for k in range(K):
-            a_end[:, :] = sens[k] @ amaps[k]
-            b_end[:] = sens[k] @ bmaps[k]
-            if P > 0:
-                p = seg_phase[k]
-                for a in range(m):
-                    for c in range(nz):
-                        a_end[a, c] += sens_h[k, a] * dh[p, c]
+            # a_end = sens_k amaps_k (+ sens_h_k dh_p), b_end = sens_k bmaps_k; explicit loops
+            # (numba compiles them far faster than array expressions).
+            p = seg_phase[k]
+            for a in range(m):
+                sb = 0.0
+                for j in range(m):
+                    sb += sens[k, a, j] * bmaps[k, j]
+                b_end[a] = sb
+                for c in range(nz):
+                    sa = 0.0
+                    for j in range(m):
+                        sa += sens[k, a, j] * amaps[k, j, c]
+                    if P > 0:
+                        sa += sens_h[k, a] * dh[p, c]
+                    a_end[a, c] = sa
             if k == K - 1:
                 break
             v = is_via[k + 1]
             if v >= 0:
-                hess = jump_hess[v]
-                a_end[3 * n:4 * n, :] += hess @ a_end[0:n, :]
-                b_end[3 * n:4 * n] += hess @ b_end[0:n]
+                for i in range(n):
+                    add_b = 0.0
+                    for j in range(n):
+                        add_b += jump_hess[v, i, j] * b_end[j]
+                    for c in range(nz):
+                        add = 0.0
+                        for j in range(n):
+                            add += jump_hess[v, i, j] * a_end[j, c]
+                        tmp_row[c] = add
+                    for c in range(nz):
+                        a_end[3 * n + i, c] += tmp_row[c]
+                    b_end[3 * n + i] += add_b
                 _kinematics(y_end[k, 0:n], length, n, pos, jac)
                 for i in range(n):
                     a_end[3 * n + i, 3 * n + 3 * v] += jac[0, i]
                     a_end[3 * n + i, 3 * n + 3 * v + 1] += jac[1, i]
-            amaps[k + 1] = a_end
-            for i in range(m):
-                bmaps[k + 1, i] = b_end[i] + defects[k, i]
+            for a in range(m):
+                for c in range(nz):
+                    amaps[k + 1, a, c] = a_end[a, c]
+                bmaps[k + 1, a] = b_end[a] + defects[k, a]
         mat = np.zeros((nz, nz))
         rhs = np.zeros(nz)
         for i in range(3 * n):
@@ -317,7 +336,10 @@ if AVAILABLE:
             _kinematics(q, length, n, pos, jac)
             _jt_nu_hessian(q, nu, length, n, jt_nu, hess)
             row = 3 * n + 3 * v
-            hqd = hess @ qd
+            hqd = np.zeros(n)
+            for i in range(n):
+                for j in range(n):
+                    hqd[i] += hess[i, j] * qd[j]
             for c in range(nz):
                 s0 = 0.0
                 s1 = 0.0
@@ -351,9 +373,11 @@ if AVAILABLE:
         for i in range(3 * n):
             step[i] = zsol[i]
         for k in range(1, K):
-            node = amaps[k] @ zsol
             for i in range(m):
-                step[3 * n + m * (k - 1) + i] = node[i] + bmaps[k, i]
+                acc = bmaps[k, i]
+                for c in range(nz):
+                    acc += amaps[k, i, c] * zsol[c]
+                step[3 * n + m * (k - 1) + i] = acc
         for v in range(P):
             for i in range(3):
                 step[3 * n + m * (K - 1) + 3 * v + i] = zsol[3 * n + 3 * v + i]
@@ -542,7 +566,9 @@ if AVAILABLE:
                 status = 3
                 break
             # Deuflhard's prediction of the next damping factor.
-            denom = _rms(simple - work, uscale) * _rms(work, uscale)
+            for i in range(size):
+                trial[i] = simple[i] - work[i]
+            denom = _rms(trial, uscale) * _rms(work, uscale)
             if denom == 0.0:
                 lam = 1.0
             else:

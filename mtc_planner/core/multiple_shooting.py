@@ -60,6 +60,8 @@ __all__ = ['MultipleShooting', 'Layout']
 
 # Relative forward-difference step for the segment sensitivities: about sqrt(machine eps).
 _FD_STEP = 1.5e-8
+# Default (integrator, max_step) per backend; see the class docstring.
+_DEFAULT_MESH = {'numba': ('dop853', 0.1), 'numpy': ('rk4', 0.0125)}
 # Largest product of the step and the fastest rate of the linearised arm: with DOP853 this
 # keeps the relative accuracy near 1e-6 (the paper's arm has rates of 1.5 to 10 /s, so its
 # steps are max_step; a light, viscous third link of 0.003 kg m^2 has 27 /s).
@@ -197,17 +199,20 @@ class MultipleShooting:
     ----------
     problem : MovementProblem
         The movement.
-    integrator : {'dop853', 'rk4'}
-        Fixed-step scheme (see :mod:`~mtc_planner.core.tableaus`).
-    max_step : float
-        Largest integration step, s. The default 0.1 s gives about 1e-6 relative accuracy
-        in the costate with DOP853 on the paper's movements; the step is also kept below
-        1 / (fastest rate of the arm's linearised dynamics at the ends).
+    integrator : {'dop853', 'rk4'}, optional
+        Fixed-step scheme (see :mod:`~mtc_planner.core.tableaus`); by default DOP853 for the
+        numba backend and RK4 for numpy (see ``steps_per_segment``).
+    max_step : float, optional
+        Largest integration step, s; by default 0.1 s with DOP853 and 12.5 ms with RK4, both
+        within about 1e-5 of the converged C_T and 1e-3 mm of the hand path on the paper's
+        movements. The step is also kept below 1 / (fastest rate of the arm's linearised
+        dynamics at the ends).
     min_steps : int
         Fewest integration steps per phase.
     steps_per_segment : int or None
         Steps per shooting segment; None picks 1 for the numpy backend (all segments then
-        advance together, one vectorised step) and 2 for numba.
+        advance together, one vectorised step, so the cost is the number of stages: RK4's 4
+        against DOP853's 12) and 2 for numba (whose cost is the number of steps).
     backend : {'auto', 'numba', 'numpy'}
         Kernel implementation (:func:`~mtc_planner.core.hamiltonian.make_kernels`).
     reference : {'joint', 'hand'}
@@ -222,16 +227,16 @@ class MultipleShooting:
 
     method = 'msn'
 
-    def __init__(self, problem: MovementProblem, *, integrator: str = 'dop853',
-                 max_step: float = 0.1, min_steps: int = 3, steps_per_segment=None,
+    def __init__(self, problem: MovementProblem, *, integrator=None, max_step=None,
+                 min_steps: int = 3, steps_per_segment=None,
                  backend: str = 'auto', reference: str = 'joint', tol: float = 1e-9,
                  maxiter: int = 50):
         """Validate the options and build the mesh, the kernels and the initial guess."""
         if not isinstance(problem, MovementProblem):
             raise ValueError(f'problem must be a MovementProblem, got {type(problem).__name__}')
-        if integrator not in TABLEAUS:
+        if integrator is not None and integrator not in TABLEAUS:
             raise ValueError(f'integrator must be one of {sorted(TABLEAUS)}, got {integrator!r}')
-        if not (np.isfinite(max_step) and max_step > 0):
+        if max_step is not None and not (np.isfinite(max_step) and max_step > 0):
             raise ValueError(f'max_step must be positive, got {max_step!r}')
         for name, value in (('min_steps', min_steps), ('maxiter', maxiter)):
             if int(value) != value or value < 1:
@@ -245,11 +250,12 @@ class MultipleShooting:
         if reference not in REFERENCES:
             raise ValueError(f'reference must be one of {REFERENCES}, got {reference!r}')
         self.problem = problem
-        self.tableau = TABLEAUS[integrator]
         self.kernels: Kernels = make_kernels(problem.arm, backend)
+        default_integrator, default_step = _DEFAULT_MESH[self.kernels.backend]
+        self.tableau = TABLEAUS[default_integrator if integrator is None else integrator]
         self.tol = float(tol)
         self.maxiter = int(maxiter)
-        self.max_step = float(max_step)
+        self.max_step = float(default_step if max_step is None else max_step)
         self.min_steps = int(min_steps)
         self.reference_kind = reference
         if steps_per_segment is None:
