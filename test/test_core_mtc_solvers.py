@@ -39,7 +39,6 @@ def _slow_without_numba(test):
     return test if HAVE_NUMBA else pytest.mark.slow(test)
 
 
-
 def _problem(name, **kw) -> MovementProblem:
     mv = MOVEMENTS[name]
     args = dict(arm=mv.arm(), duration=mv.duration, start=mv.start, goal=mv.goal,
