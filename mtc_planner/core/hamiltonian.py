@@ -239,6 +239,15 @@ def rhs_numpy(model: KernelModel, t, y):
 
     """
     n = model.n
+    if n == 2 and model.force is None:
+        out = np.empty_like(y)
+        parts = _two_link_field(*(y[:, i] for i in range(10)), model.packed, model.has_force)
+        out[:, 0:2] = y[:, 2:4]
+        out[:, 4:6] = y[:, 10:12]
+        for i, col in enumerate((2, 3, 6, 7, 8, 9, 10, 11)):
+            out[:, col] = parts[i]
+        out[:, 12] = 0.5 * (y[:, 10] * y[:, 10] + y[:, 11] * y[:, 11])
+        return out
     rng = range(n)
     c, beta, length, visc = model.c, model.beta, model.length, model.visc
     gx, gy = model.gravity
@@ -397,6 +406,84 @@ def integrate_numpy(model: KernelModel, y0, t0, h, nsteps, tableau: Tableau, rec
     return (y, traj) if record else y
 
 
+def _two_link_field(th1, th2, w1, w2, z1, z2, pth1, pth2, pw1, pw2, prm, has_force):
+    """
+    Return the two-link field's nontrivial parts, written out (twice as fast as n-link loops).
+
+    The arguments are the components of Y = (theta, theta_dot, z, psi_theta, psi_thetadot,
+    ...) for n = 2, scalars (numba) or columns of shape (B,) (numpy): one source for both
+    backends. ``prm`` is :attr:`KernelModel.packed` (c is 2 x 2 at prm[0:4]). Returns
+    (theta_ddot_1, theta_ddot_2, dpsi_theta_1, dpsi_theta_2, dpsi_thetadot_1,
+    dpsi_thetadot_2, dpsi_z_1, dpsi_z_2).
+    """
+    c00, c01, c11 = prm[0], prm[1], prm[3]
+    beta0, beta1, len0, len1, visc0, visc1 = prm[4], prm[5], prm[6], prm[7], prm[8], prm[9]
+    gx, gy = prm[10], prm[11]
+    c1, s1 = np.cos(th1), np.sin(th1)
+    c2, s2 = np.cos(th2), np.sin(th2)
+    cp0, sp0 = c1, s1
+    cp1, sp1 = c1 * c2 - s1 * s2, s1 * c2 + c1 * s2
+    pd0 = w1
+    pd1 = w1 + w2
+    d01 = c01 * c2            # D_01 = c_01 cos(phi_0 - phi_1), phi_1 - phi_0 = theta_2
+    s01 = -c01 * s2           # S_01 = -S_10
+    fx = 0.0
+    fy = 0.0
+    if has_force:
+        px = len0 * cp0 + len1 * cp1 - prm[16]
+        py = len0 * sp0 + len1 * sp1 - prm[17]
+        vx = -len0 * pd0 * sp0 - len1 * pd1 * sp1
+        vy = len0 * pd0 * cp0 + len1 * pd1 * cp1
+        fx = prm[12] * px + prm[13] * py + prm[18] * vx + prm[19] * vy
+        fy = prm[14] * px + prm[15] * py + prm[20] * vx + prm[21] * vy
+    n0 = s01 * pd1 * pd1 + beta0 * (gx * sp0 - gy * cp0)
+    n1 = -s01 * pd0 * pd0 + beta1 * (gx * sp1 - gy * cp1)
+    if has_force:
+        n0 -= len0 * (cp0 * fy - sp0 * fx)
+        n1 -= len1 * (cp1 * fy - sp1 * fx)
+    r0 = z1 - visc0 * w1 - n0 - n1
+    r1 = z2 - visc1 * w2 - n1
+    m11 = c11
+    m01 = d01 + c11
+    m00 = c00 + 2.0 * d01 + c11
+    inv = 1.0 / (m00 * m11 - m01 * m01)
+    a0 = (m11 * r0 - m01 * r1) * inv
+    a1 = (m00 * r1 - m01 * r0) * inv
+    l0 = (m11 * pw1 - m01 * pw2) * inv
+    l1 = (m00 * pw2 - m01 * pw1) * inv
+    f0 = a0
+    f1 = a0 + a1
+    big0 = l0
+    big1 = l0 + l1
+    st0 = -s01 * big1
+    st1 = s01 * big0
+    dl0 = c00 * big0 + d01 * big1
+    dl1 = d01 * big0 + c11 * big1
+    q0 = pd0 * pd0
+    q1 = pd1 * pd1
+    v0 = (-big0 * s01 * f1 + f0 * st0 + big0 * (c00 * q0 + d01 * q1) - q0 * dl0
+          + big0 * beta0 * (gx * cp0 + gy * sp0))
+    v1 = (big1 * s01 * f0 + f1 * st1 + big1 * (d01 * q0 + c11 * q1) - q1 * dl1
+          + big1 * beta1 * (gx * cp1 + gy * sp1))
+    g0 = 2.0 * pd0 * st0
+    g1 = 2.0 * pd1 * st1
+    if has_force:
+        wx = -big0 * len0 * sp0 - big1 * len1 * sp1
+        wy = big0 * len0 * cp0 + big1 * len1 * cp1
+        wkp0 = wx * prm[12] + wy * prm[14]
+        wkp1 = wx * prm[13] + wy * prm[15]
+        wkv0 = wx * prm[18] + wy * prm[20]
+        wkv1 = wx * prm[19] + wy * prm[21]
+        v0 += (big0 * len0 * (cp0 * fx + sp0 * fy)
+               - len0 * ((cp0 * wkp1 - sp0 * wkp0) - pd0 * (cp0 * wkv0 + sp0 * wkv1)))
+        v1 += (big1 * len1 * (cp1 * fx + sp1 * fy)
+               - len1 * ((cp1 * wkp1 - sp1 * wkp0) - pd1 * (cp1 * wkv0 + sp1 * wkv1)))
+        g0 -= len0 * (cp0 * wkv1 - sp0 * wkv0)
+        g1 -= len1 * (cp1 * wkv1 - sp1 * wkv0)
+    return (a0, a1, v0 + v1, v1, -pth1 + visc0 * l0 + g0 + g1, -pth2 + visc1 * l1 + g1,
+            -l0, -l1)
+
+
 # ===================================================================== numba backend
 if numba is not None:
     # error_model='numpy': no zero-division checks (the inertia matrix is positive definite).
@@ -406,86 +493,24 @@ if numba is not None:
     # (inlining it everywhere doubles the compile time).
     _njit_inline = numba.njit(cache=True, nogil=True, error_model='numpy', inline='always')
 
+    _two_link_nb = _njit_inline(_two_link_field)
+
     @_njit_inline
     def _rhs_two(y, out, oo, prm, has_force):
-        # Two links, written out: twice as fast as the n-link loops. Layout of y and prm as
-        # in the module docstring and KernelModel.packed (c is 2 x 2 at prm[0:4]).
-        c00, c01, c11 = prm[0], prm[1], prm[3]
-        beta0, beta1, len0, len1, visc0, visc1 = prm[4], prm[5], prm[6], prm[7], prm[8], prm[9]
-        gx, gy = prm[10], prm[11]
-        c1, s1 = np.cos(y[0]), np.sin(y[0])
-        c2, s2 = np.cos(y[1]), np.sin(y[1])
-        cp0, sp0 = c1, s1
-        cp1, sp1 = c1 * c2 - s1 * s2, s1 * c2 + c1 * s2
-        pd0 = y[2]
-        pd1 = y[2] + y[3]
-        d01 = c01 * c2            # D_01 = c_01 cos(phi_0 - phi_1), phi_1 - phi_0 = theta_2
-        s01 = -c01 * s2           # S_01 = -S_10
-        fx = 0.0
-        fy = 0.0
-        if has_force:
-            px = len0 * cp0 + len1 * cp1 - prm[16]
-            py = len0 * sp0 + len1 * sp1 - prm[17]
-            vx = -len0 * pd0 * sp0 - len1 * pd1 * sp1
-            vy = len0 * pd0 * cp0 + len1 * pd1 * cp1
-            fx = prm[12] * px + prm[13] * py + prm[18] * vx + prm[19] * vy
-            fy = prm[14] * px + prm[15] * py + prm[20] * vx + prm[21] * vy
-        n0 = s01 * pd1 * pd1 + beta0 * (gx * sp0 - gy * cp0)
-        n1 = -s01 * pd0 * pd0 + beta1 * (gx * sp1 - gy * cp1)
-        if has_force:
-            n0 -= len0 * (cp0 * fy - sp0 * fx)
-            n1 -= len1 * (cp1 * fy - sp1 * fx)
-        r0 = y[4] - visc0 * y[2] - n0 - n1
-        r1 = y[5] - visc1 * y[3] - n1
-        m11 = c11
-        m01 = d01 + c11
-        m00 = c00 + 2.0 * d01 + c11
-        inv = 1.0 / (m00 * m11 - m01 * m01)
-        a0 = (m11 * r0 - m01 * r1) * inv
-        a1 = (m00 * r1 - m01 * r0) * inv
-        l0 = (m11 * y[8] - m01 * y[9]) * inv
-        l1 = (m00 * y[9] - m01 * y[8]) * inv
-        f0 = a0
-        f1 = a0 + a1
-        big0 = l0
-        big1 = l0 + l1
-        st0 = -s01 * big1
-        st1 = s01 * big0
-        dl0 = c00 * big0 + d01 * big1
-        dl1 = d01 * big0 + c11 * big1
-        q0 = pd0 * pd0
-        q1 = pd1 * pd1
-        v0 = (-big0 * s01 * f1 + f0 * st0 + big0 * (c00 * q0 + d01 * q1) - q0 * dl0
-              + big0 * beta0 * (gx * cp0 + gy * sp0))
-        v1 = (big1 * s01 * f0 + f1 * st1 + big1 * (d01 * q0 + c11 * q1) - q1 * dl1
-              + big1 * beta1 * (gx * cp1 + gy * sp1))
-        g0 = 2.0 * pd0 * st0
-        g1 = 2.0 * pd1 * st1
-        if has_force:
-            wx = -big0 * len0 * sp0 - big1 * len1 * sp1
-            wy = big0 * len0 * cp0 + big1 * len1 * cp1
-            wkp0 = wx * prm[12] + wy * prm[14]
-            wkp1 = wx * prm[13] + wy * prm[15]
-            wkv0 = wx * prm[18] + wy * prm[20]
-            wkv1 = wx * prm[19] + wy * prm[21]
-            v0 += (big0 * len0 * (cp0 * fx + sp0 * fy)
-                   - len0 * ((cp0 * wkp1 - sp0 * wkp0) - pd0 * (cp0 * wkv0 + sp0 * wkv1)))
-            v1 += (big1 * len1 * (cp1 * fx + sp1 * fy)
-                   - len1 * ((cp1 * wkp1 - sp1 * wkp0) - pd1 * (cp1 * wkv0 + sp1 * wkv1)))
-            g0 -= len0 * (cp0 * wkv1 - sp0 * wkv0)
-            g1 -= len1 * (cp1 * wkv1 - sp1 * wkv0)
+        a0, a1, pt0, pt1, pw0, pw1, pz0, pz1 = _two_link_nb(
+            y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], y[8], y[9], prm, has_force)
         out[oo] = y[2]
         out[oo + 1] = y[3]
         out[oo + 2] = a0
         out[oo + 3] = a1
         out[oo + 4] = y[10]
         out[oo + 5] = y[11]
-        out[oo + 6] = v0 + v1
-        out[oo + 7] = v1
-        out[oo + 8] = -y[6] + visc0 * l0 + g0 + g1
-        out[oo + 9] = -y[7] + visc1 * l1 + g1
-        out[oo + 10] = -l0
-        out[oo + 11] = -l1
+        out[oo + 6] = pt0
+        out[oo + 7] = pt1
+        out[oo + 8] = pw0
+        out[oo + 9] = pw1
+        out[oo + 10] = pz0
+        out[oo + 11] = pz1
         out[oo + 12] = 0.5 * (y[10] * y[10] + y[11] * y[11])
 
     @_njit

@@ -344,8 +344,9 @@ class MultipleShooting:
         starts = np.zeros((lay.segments, state_size(n)))
         starts[0, idx.x(n)] = self.problem.x0
         starts[0, idx.psi(n)] = w[lay.psi0()]
-        for k in range(1, lay.segments):
-            starts[k, idx.state_costate(n)] = w[lay.node(k)]
+        if lay.segments > 1:
+            starts[1:, idx.state_costate(n)] = w[lay.node(1).start:lay.node(
+                lay.segments - 1).stop].reshape(lay.segments - 1, 6 * n)
         bounds = self._bounds(w)
         h_phase = np.diff(bounds) / lay.phase_steps
         h = h_phase[lay.seg_phase]
@@ -362,23 +363,12 @@ class MultipleShooting:
             y_end = self.kernels.integrate(starts, t0, h, lay.seg_steps, self.tableau)
             return self._residuals(w, starts, y_end)
         with_h = lay.n_via > 0
-        free = [np.arange(3 * n, m) if k == 0 else np.arange(m) for k in range(K)]
-        counts = np.array([1 + f.size + with_h for f in free])
-        seg_of_row = np.repeat(np.arange(K), counts)
-        base_row = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        y0 = starts[seg_of_row].copy()
-        hh = h[seg_of_row].copy()
-        pert_rows, pert_comp = [], []
-        for k in range(K):
-            rows = base_row[k] + 1 + np.arange(free[k].size)
-            pert_rows.append(rows)
-            pert_comp.append(free[k])
-        pert_rows = np.concatenate(pert_rows)
-        pert_comp = np.concatenate(pert_comp)
+        seg_of_row, base_row, pert_rows, pert_comp, h_rows = self._batch_index()
+        y0 = starts[seg_of_row]
+        hh = h[seg_of_row]
         eps = _FD_STEP * np.maximum(np.abs(y0[pert_rows, pert_comp]), self.scale[pert_comp])
         y0[pert_rows, pert_comp] += eps
         if with_h:
-            h_rows = base_row + counts - 1
             eps_h = _FD_STEP * h
             hh[h_rows] += eps_h
         y_end_all = self.kernels.integrate(y0, t0[seg_of_row], hh, lay.seg_steps[seg_of_row],
@@ -392,6 +382,28 @@ class MultipleShooting:
         if with_h:
             ev['sens_h'] = (y_end_all[h_rows, :m] - y_end[:, :m]) / eps_h[:, None]
         return ev
+
+    @functools.lru_cache(maxsize=1)
+    def _batch_index(self):
+        """
+        Return the row layout of a batch with sensitivities.
+
+        ``seg_of_row`` (R,) the segment of every row, ``base_row`` (K,) the unperturbed row
+        of every segment, ``pert_rows`` / ``pert_comp`` the perturbed rows and components
+        (psi(0) only for the first segment, all 6n for the others) and ``h_rows`` (K,) the
+        rows with a perturbed step (with via points).
+        """
+        lay, n = self.layout, self.problem.n
+        m, K = 6 * n, lay.segments
+        with_h = int(lay.n_via > 0)
+        free = [np.arange(3 * n, m) if k == 0 else np.arange(m) for k in range(K)]
+        counts = np.array([1 + f.size + with_h for f in free])
+        seg_of_row = np.repeat(np.arange(K), counts)
+        base_row = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        pert_rows = np.concatenate([base_row[k] + 1 + np.arange(free[k].size)
+                                    for k in range(K)])
+        pert_comp = np.concatenate(free)
+        return seg_of_row, base_row, pert_rows, pert_comp, base_row + counts - 1
 
     def _residuals(self, w, starts, y_end):
         """Return the residual parts and the merit at ``w`` given the segment end states."""
@@ -438,61 +450,61 @@ class MultipleShooting:
         m = 6 * n
         K, P = lay.segments, lay.n_via
         nz = 3 * n + 3 * P
-        sens = ev['sens']
-        # d h_phase / d t_v as rows over z = (dpsi0, dnu_1, dt_1, ...).
-        dh = np.zeros((P + 1, nz))
+        # Condensing as a product of affine maps on [dY; dz; 1], dz = (dpsi0, dnu_v, dt_v):
+        # dY_k+1 = (I + E_k)(S_k dY_k + s_k dh) + J^T dnu + d_k, with E_k the jump's
+        # linearisation at a via node; dY_0 = (0, dpsi0).
+        q = m + nz + 1
+        maps = np.zeros((K, q, q))
+        maps[:, :m, :m] = ev['sens']
+        if P:
+            dh = np.zeros((P + 1, nz))
+            for v in range(P):
+                col = 3 * n + 3 * v + 2
+                dh[v, col] += 1.0 / lay.phase_steps[v]
+                dh[v + 1, col] -= 1.0 / lay.phase_steps[v + 1]
+            maps[:, :m, m:m + nz] = ev['sens_h'][:, :, None] * dh[lay.seg_phase][:, None, :]
+        ti, pt = idx.theta(n), idx.psi_theta(n)
         for v in range(P):
-            col = 3 * n + 3 * v + 2
-            dh[v, col] += 1.0 / lay.phase_steps[v]
-            dh[v + 1, col] -= 1.0 / lay.phase_steps[v + 1]
-        a_mat = np.zeros((m, nz))
-        a_mat[idx.psi(n), :3 * n] = np.eye(3 * n)
-        b_vec = np.zeros(m)
-        node_maps = [(a_mat, b_vec)]
-        via_of_node = {lay.via_node(v): v for v in range(P)}
+            k = lay.via_node(v) - 1                  # the segment ending at via point v
+            maps[k, pt, :q - 1] += ev['jump_hess'][v] @ maps[k, ti, :q - 1]
+            nu_cols = slice(m + 3 * n + 3 * v, m + 3 * n + 3 * v + 2)
+            maps[k, pt, nu_cols] += arm.jacobian(ev['y_end'][k, ti]).T
+        maps[:K - 1, :m, q - 1] = res['defects']
+        maps[:, m:, m:] = np.eye(nz + 1)
+        node = np.zeros((q, nz + 1))
+        node[idx.psi(n), :3 * n] = np.eye(3 * n)
+        node[m:, :] = np.eye(nz + 1)
+        nodes = [node]
         for k in range(K):
-            a_end = sens[k] @ a_mat
-            b_end = sens[k] @ b_vec
-            if P:
-                a_end += np.outer(ev['sens_h'][k], dh[lay.seg_phase[k]])
-            if k == K - 1:
-                break
-            if k + 1 in via_of_node:
-                v = via_of_node[k + 1]
-                hess = ev['jump_hess'][v]
-                q_end = ev['y_end'][k, idx.theta(n)]
-                a_end[idx.psi_theta(n)] += hess @ a_end[idx.theta(n)]
-                b_end[idx.psi_theta(n)] += hess @ b_end[idx.theta(n)]
-                a_end[idx.psi_theta(n), 3 * n + 3 * v:3 * n + 3 * v + 2] += arm.jacobian(q_end).T
-            a_mat, b_vec = a_end, b_end + res['defects'][k]
-            node_maps.append((a_mat, b_vec))
-        rows = [a_end[idx.x(n)]]
-        rhs = [-(res['terminal'] + b_end[idx.x(n)])]
+            node = maps[k] @ node
+            nodes.append(node)
+        end = nodes[K][:m]
+        rows = [end[idx.x(n), :nz]]
+        rhs = [-(res['terminal'] + end[idx.x(n), nz])]
         for v in range(P):
             k = lay.via_node(v)
-            a_k, b_k = node_maps[k]
-            node = ev['starts'][k]
-            q, qd = node[idx.theta(n)], node[idx.theta_dot(n)]
-            nu = w[lay.nu(v)]
-            jac = arm.jacobian(q)
-            jt_nu, hess = _jt_nu_and_hessian(arm, q, nu)
-            rows.append(jac @ a_k[idx.theta(n)])
-            rhs.append(-(res['via_rows'][v, :2] + jac @ b_k[idx.theta(n)]))
-            h_row = (hess @ qd) @ a_k[idx.theta(n)] + jt_nu @ a_k[idx.theta_dot(n)]
+            a_k, b_k = nodes[k][:m, :nz], nodes[k][:m, nz]
+            start = ev['starts'][k]
+            qv, qd = start[ti], start[idx.theta_dot(n)]
+            jac = arm.jacobian(qv)
+            jt_nu, hess = _jt_nu_and_hessian(arm, qv, w[lay.nu(v)])
+            rows.append(jac @ a_k[ti])
+            rhs.append(-(res['via_rows'][v, :2] + jac @ b_k[ti]))
+            h_row = (hess @ qd) @ a_k[ti] + jt_nu @ a_k[idx.theta_dot(n)]
             h_row[3 * n + 3 * v:3 * n + 3 * v + 2] += jac @ qd
             rows.append(h_row[None, :])
-            rhs.append(np.array([-(res['via_rows'][v, 2] + (hess @ qd) @ b_k[idx.theta(n)]
+            rhs.append(np.array([-(res['via_rows'][v, 2] + (hess @ qd) @ b_k[ti]
                                    + jt_nu @ b_k[idx.theta_dot(n)])]))
-        mat = np.vstack(rows)
         try:
-            zsol = np.linalg.solve(mat, np.concatenate(rhs))
+            zsol = np.linalg.solve(np.vstack(rows), np.concatenate(rhs))
         except np.linalg.LinAlgError:
             return None
-        step = np.zeros(lay.size)
+        step = np.empty(lay.size)
         step[lay.psi0()] = zsol[:3 * n]
-        for k in range(1, K):
-            a_k, b_k = node_maps[k]
-            step[lay.node(k)] = a_k @ zsol + b_k
+        if K > 1:
+            stacked = np.stack(nodes[1:K])[:, :m]
+            step[lay.node(1).start:lay.node(K - 1).stop] = (
+                stacked[:, :, :nz] @ zsol + stacked[:, :, nz]).ravel()
         for v in range(P):
             step[lay.nu(v)] = zsol[3 * n + 3 * v:3 * n + 3 * v + 2]
             step[lay.via_time(v)] = zsol[3 * n + 3 * v + 2]
