@@ -218,7 +218,8 @@ def test_profiles_that_cannot_be_played_are_rejected(sim):
 
 def test_a_reset_preempts_a_rollout(sim):
     z0 = _hold(sim)
-    t = np.arange(0, 30.0001, 1e-3)
+    # Long enough to be running when the reset lands, even at a few hundred times real time.
+    t = np.arange(0, 300.0001, 1e-3)
     sim.profiles.publish(convert.encode_joint_trajectory(t, z=np.tile(z0, (t.size, 1)),
                                                          frame_id='long'))
     sim.graph.spin_until(lambda: sim.states_of('long'), 'the long rollout to start')

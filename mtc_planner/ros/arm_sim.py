@@ -73,7 +73,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from mtc_planner.core.arm import Arm, ArmParams
 from mtc_planner.core.forces import Spring
-from mtc_planner.core.plant import PlantLimits, simulate
+from mtc_planner.core.plant import PlantLimits, simulate, warmup
 from mtc_planner.ros import convert
 from mtc_planner.ros.params import (
     ParamSpec,
@@ -102,6 +102,9 @@ PARAMETERS = [
               'commanded (false)'),
     ParamSpec('block_steps', 20, 'steps integrated and serialised together; in real time '
               'also the lag of a command, in steps', low=1, high=100_000),
+    ParamSpec('fast.aux_every', 20, 'as fast as possible: publish hand_position and /clock '
+              'for every k-th step only (joint_states always every step); in real time both '
+              'go out every step', low=1, high=100_000),
     ParamSpec('idle_publish_rate', 20.0, 'as fast as possible: rate of re-publishing an idle '
               'arm\'s state, Hz', low=0.1, high=1000.0),
     ParamSpec('initial_position', [0.5, 1.7], 'joint angles at start, rad (the arm starts at '
@@ -138,6 +141,8 @@ class SimConfig:
         Integration step, ns.
     real_time : bool
     block_steps : int
+    aux_every : int
+        As fast as possible: hand_position and /clock go out every `aux_every` steps.
     idle_period : float
         s.
     arm : Arm
@@ -153,6 +158,7 @@ class SimConfig:
     dt_ns: int
     real_time: bool
     block_steps: int
+    aux_every: int
     idle_period: float
     arm: Arm
     x0: np.ndarray
@@ -206,6 +212,7 @@ def config_from_values(vals):
     dt_ns = int(round(_NS_PER_S / float(vals['rate'])))
     return SimConfig(dt_ns=dt_ns, real_time=bool(vals['real_time']),
                      block_steps=int(vals['block_steps']),
+                     aux_every=int(vals['fast.aux_every']),
                      idle_period=1.0 / float(vals['idle_publish_rate']), arm=arm,
                      x0=np.concatenate([q0, np.zeros(2), z0]), limits=limits,
                      depth=int(vals['qos.depth']), autostart=bool(vals['autostart']))
@@ -268,6 +275,7 @@ class ArmSimNode(LifecycleNode):
             self.get_logger().error(f'cannot configure: {error}')
             return TransitionCallbackReturn.FAILURE
         cfg = self._active_config
+        warmup()  # compile (or load) the plant's kernel now, not on the first rollout
         self._x = cfg.x0.copy()
         self._t_ns = 0
         self._halted = ''
@@ -599,16 +607,30 @@ class ArmSimNode(LifecycleNode):
         return enc
 
     def _publish_block(self, states, stamps_ns, frame_id):
-        """Publish joint_states, hand_position and clock for each state (m, 6)."""
+        """
+        Publish joint_states, hand_position and clock for each state (m, 6).
+
+        As fast as possible, three rclpy publishes per 1 ms step would cap the node near 45x
+        real time; every sample of joint_states is kept (the learning controller and the
+        recorder's sequence check need them) while hand_position and /clock, derived or
+        pacing data, go out every ``fast.aux_every`` steps and for single-state blocks.
+        """
+        cfg = self._active_config
         stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
         sec = (stamps_ns // _NS_PER_S).astype(np.int32)
         nanosec = (stamps_ns % _NS_PER_S).astype(np.uint32)
         js_enc, hand_enc, clock_enc = self._encoders_for(frame_id)
         js = js_enc.encode_block(sec, nanosec, states[:, :2], states[:, 2:4], states[:, 4:])
-        hand = hand_enc.encode_block(sec, nanosec,
-                                     self._active_config.arm.forward_kinematics(states[:, :2]))
-        clock = clock_enc.encode_block(sec, nanosec)
-        pace = self._active_config.real_time
+        pace = cfg.real_time
+        if pace or cfg.aux_every == 1 or len(states) == 1:
+            aux = np.arange(len(states))
+        else:
+            aux = np.flatnonzero((stamps_ns // cfg.dt_ns) % cfg.aux_every == 0)
+        if aux.size:
+            hand = hand_enc.encode_block(sec[aux], nanosec[aux],
+                                         cfg.arm.forward_kinematics(states[aux, :2]))
+            clock = clock_enc.encode_block(sec[aux], nanosec[aux])
+        aux_at = dict(zip(aux.tolist(), range(len(aux))))
         publish_js, publish_hand, publish_clock = (self._js_pub.publish,
                                                    self._hand_pub.publish,
                                                    self._clock_pub.publish)
@@ -616,8 +638,10 @@ class ArmSimNode(LifecycleNode):
             if pace:
                 self._pace(int(stamps_ns[k]))
             publish_js(js[k])
-            publish_hand(hand[k])
-            publish_clock(clock[k])
+            j = aux_at.get(k)
+            if j is not None:
+                publish_hand(hand[j])
+                publish_clock(clock[j])
 
     def _pace(self, stamp_ns):
         """Sleep until the wall time of simulation time `stamp_ns` (real-time mode)."""
