@@ -8,6 +8,8 @@
     rate: 1000.0               # Hz, RK4 step and publishing rate
     real_time: true            # true: real time; false: as fast as possible, when commanded
     block_steps: 20            # steps integrated and published together (real time: command lag)
+    fast:
+      aux_every: 20            # steps; as fast as possible: hand_position and /clock every k-th step
     idle_publish_rate: 20.0    # Hz, as fast as possible: re-publishing an idle arm's state
     initial_position: [0.5, 1.7]   # rad, shoulder and elbow at start (at rest, holding torque)
     gravity: [0.0, 0.0]        # m/s^2 in the arm's plane (vertical plane of Uno Fig. 7: [0.0, 9.81])
