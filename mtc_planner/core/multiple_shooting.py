@@ -34,9 +34,17 @@ multiple shooting with a globalised Newton method:
   nonlinearity. It is affine invariant, so the badly scaled residuals of the state-costate
   system do not mislead it as a residual-norm line search can. When a full step is tried its
   sensitivities are integrated together with it, so an accepted full step costs one batch.
+  With numba, once the contraction is fast (simplified correction below a tenth of the step)
+  the Jacobian is kept and the next steps are simplified Newton steps (one cheap batch each).
+* **Backends.** With numba the whole iteration runs compiled
+  (:mod:`~mtc_planner.core.msn_compiled`; DOP853, two steps per segment, its cost is the
+  number of integrated rows); with numpy it runs here, vectorised over the segments (RK4 at
+  12.5 ms, one step per segment, its cost is the number of vectorised calls, four a batch).
 
 The initial guess is the minimum-jerk movement and its costate
-(:mod:`~mtc_planner.core.initial_guess`).
+(:mod:`~mtc_planner.core.initial_guess`). Measured on the paper's movements (2 cores shared
+with other jobs): 0.9 ms for the free 0.5 s movement with numba (2 to 2.5 ms for the large,
+via-point and 1 s movements), about 10 to 20 ms with numpy.
 """
 
 from __future__ import annotations
@@ -139,15 +147,12 @@ class Layout:
 
     @functools.lru_cache(maxsize=1)
     def _node_index(self):
-        seg, step, ends = [], [], []
-        for k in range(self.segments):
-            last = k == self.segments - 1 or self.seg_phase[k + 1] != self.seg_phase[k]
-            count = self.seg_steps[k] + (1 if last else 0)
-            seg.extend([k] * count)
-            step.extend(range(count))
-            if last:
-                ends.append(len(seg) - 1)
-        return np.array(seg), np.array(step), np.array(ends)
+        last = np.append(self.seg_phase[1:] != self.seg_phase[:-1], True)
+        count = self.seg_steps + last
+        seg = np.repeat(np.arange(self.segments), count)
+        first = np.cumsum(count) - count
+        step = np.arange(seg.size) - first[seg]
+        return seg, step, (np.cumsum(count) - 1)[last]
 
     # ---------------------------------------------------------------- unknown index helpers
     def psi0(self) -> slice:
@@ -450,34 +455,34 @@ class MultipleShooting:
         m = 6 * n
         K, P = lay.segments, lay.n_via
         nz = 3 * n + 3 * P
-        # Condensing as a product of affine maps on [dY; dz; 1], dz = (dpsi0, dnu_v, dt_v):
-        # dY_k+1 = (I + E_k)(S_k dY_k + s_k dh) + J^T dnu + d_k, with E_k the jump's
-        # linearisation at a via node; dY_0 = (0, dpsi0).
-        q = m + nz + 1
-        maps = np.zeros((K, q, q))
-        maps[:, :m, :m] = ev['sens']
+        # Condensing: the node corrections are affine in dz = (dpsi0, dnu_v, dt_v),
+        # dY_k = A_k dz + b_k, with dY_0 = (0, dpsi0) and
+        # dY_k+1 = (I + E_k)(S_k dY_k + s_k dh) + J^T dnu + d_k,
+        # E_k the jump's linearisation at a via node. Per segment: [A|b]_k+1 = G_k [A|b]_k + R_k.
+        gain = ev['sens'].copy()                      # G_k = (I + E_k) S_k
+        extra = np.zeros((K, m, nz + 1))               # R_k = [(I + E_k) s_k dh + J^T | d_k]
         if P:
             dh = np.zeros((P + 1, nz))
             for v in range(P):
                 col = 3 * n + 3 * v + 2
                 dh[v, col] += 1.0 / lay.phase_steps[v]
                 dh[v + 1, col] -= 1.0 / lay.phase_steps[v + 1]
-            maps[:, :m, m:m + nz] = ev['sens_h'][:, :, None] * dh[lay.seg_phase][:, None, :]
+            extra[:, :, :nz] = ev['sens_h'][:, :, None] * dh[lay.seg_phase][:, None, :]
         ti, pt = idx.theta(n), idx.psi_theta(n)
         for v in range(P):
             k = lay.via_node(v) - 1                  # the segment ending at via point v
-            maps[k, pt, :q - 1] += ev['jump_hess'][v] @ maps[k, ti, :q - 1]
-            nu_cols = slice(m + 3 * n + 3 * v, m + 3 * n + 3 * v + 2)
-            maps[k, pt, nu_cols] += arm.jacobian(ev['y_end'][k, ti]).T
-        maps[:K - 1, :m, q - 1] = res['defects']
-        maps[:, m:, m:] = np.eye(nz + 1)
-        node = np.zeros((q, nz + 1))
+            hess = ev['jump_hess'][v]
+            gain[k, pt] += hess @ gain[k, ti]
+            extra[k, pt, :nz] += hess @ extra[k, ti, :nz]
+            extra[k, pt, 3 * n + 3 * v:3 * n + 3 * v + 2] += arm.jacobian(ev['y_end'][k, ti]).T
+        extra[:K - 1, :, nz] = res['defects']
+        node = np.zeros((m, nz + 1))
         node[idx.psi(n), :3 * n] = np.eye(3 * n)
-        node[m:, :] = np.eye(nz + 1)
-        nodes = [node]
+        nodes = np.empty((K + 1, m, nz + 1))
+        nodes[0] = node
         for k in range(K):
-            node = maps[k] @ node
-            nodes.append(node)
+            node = gain[k] @ node + extra[k]
+            nodes[k + 1] = node
         end = nodes[K][:m]
         rows = [end[idx.x(n), :nz]]
         rhs = [-(res['terminal'] + end[idx.x(n), nz])]
@@ -502,7 +507,7 @@ class MultipleShooting:
         step = np.empty(lay.size)
         step[lay.psi0()] = zsol[:3 * n]
         if K > 1:
-            stacked = np.stack(nodes[1:K])[:, :m]
+            stacked = nodes[1:K]
             step[lay.node(1).start:lay.node(K - 1).stop] = (
                 stacked[:, :, :nz] @ zsol + stacked[:, :, nz]).ravel()
         for v in range(P):
