@@ -1,15 +1,18 @@
 # Copyright 2026 mtc_planner developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Launch the planner and the arm simulator (and optionally the recorder), for colcon users.
+Launch the planner, the arm simulator, the learning controller (and optionally the recorder).
 
     ros2 launch mtc_planner mtc_demo.launch.py
     ros2 launch mtc_planner mtc_demo.launch.py real_time:=false record:=true
 
-The parameters come from the package's ``config/planner.yaml`` and ``config/arm_sim.yaml``.
+The parameters come from the package's ``config/planner.yaml``, ``config/arm_sim.yaml`` and
+``config/ilc.yaml``.
 Send a goal with ``ros2 topic pub --once /goal geometry_msgs/msg/PointStamped
 "{point: {x: 0.075, y: 0.3}}"`` or a request with ``mtc-request``. Without a ROS install,
-``mtc-demo`` starts the same processes and runs the demo scenario.
+``mtc-demo`` starts the same processes and runs the demo scenario. Learn a movement by
+publishing a ``mtc_planner_msgs/msg/PlanRequest`` on ``/ilc_goal``; progress comes on
+``/ilc_iteration``, the result on ``/learned_trajectory``.
 """
 
 import os
@@ -24,7 +27,7 @@ from launch_ros.parameter_descriptions import ParameterValue
 
 
 def generate_launch_description():
-    """Return the planner, the simulator and the optional recorder."""
+    """Return the planner, the simulator, the learning controller and the optional recorder."""
     config = os.path.join(get_package_share_directory('mtc_planner'), 'config')
     real_time = ParameterValue(LaunchConfiguration('real_time'), value_type=bool)
     return LaunchDescription([
@@ -37,6 +40,8 @@ def generate_launch_description():
         Node(package='mtc_planner', executable='arm_sim_node', name='arm_sim',
              parameters=[os.path.join(config, 'arm_sim.yaml'), {'real_time': real_time}],
              output='screen'),
+        Node(package='mtc_planner', executable='ilc_node', name='ilc',
+             parameters=[os.path.join(config, 'ilc.yaml')], output='screen'),
         Node(package='mtc_planner', executable='recorder_node', name='recorder',
              parameters=[{'output_dir': 'runs'}], output='screen',
              condition=IfCondition(LaunchConfiguration('record'))),

@@ -172,7 +172,7 @@ def system(tmp_path_factory):
 
 @pytest.fixture(scope='module')
 def optimum(system):
-    """The planner's minimum torque-change solution for the planner's own arm."""
+    """Return the planner's minimum torque-change solution for the planner's own arm."""
     return system.plan('optimum')
 
 
@@ -195,8 +195,9 @@ def _check_iterations(msgs, goal_id):
     return final
 
 
-def _check_learned(system, goal_id, final, reference, arm, path_tol, cost_rtol=5e-3):
-    """Check the learned trajectory against the final report and a reference plan."""
+def _check_learned(system, goal_id, msgs, reference, arm, path_tol, record, cost_rtol=5e-3):
+    """Check the learned trajectory against the final report and a reference; record both."""
+    final = msgs[-1]
     traj = system.learned_of(goal_id)
     np.testing.assert_allclose(traj.t, reference.t, atol=1e-9)
     hand = _hand(arm, traj)
@@ -206,13 +207,25 @@ def _check_learned(system, goal_id, final, reference, arm, path_tol, cost_rtol=5
     deviation = float(np.max(np.linalg.norm(hand - reference.hand, axis=1)))
     assert deviation < path_tol
     cost = torque_change_cost(traj.t, traj.effort)
+    # The figures of the run, for the report (junit properties).
+    for name, value in (('iterations', final.iteration), ('rollouts', final.rollouts),
+                        ('wall_time_s', round(final.wall_time, 2)),
+                        ('terminal_error_mm',
+                         float(f'{1e3 * final.terminal_position_error:.3g}')),
+                        ('path_vs_reference_mm', float(f'{1e3 * deviation:.3g}')),
+                        ('cost_vs_reference_percent',
+                         float(f'{100 * (cost / reference.cost_torque_change - 1):.3g}')),
+                        ('errors_mm', [float(f'{1e3 * m.terminal_position_error:.3g}')
+                                       for m in msgs])):
+        record(name, value)
     assert cost == pytest.approx(final.cost_torque_change, rel=1e-9)
     assert cost == pytest.approx(reference.cost_torque_change, rel=cost_rtol)
     np.testing.assert_allclose(traj.velocities[[0, -1]], 0.0, atol=1e-2)
     return deviation, cost
 
 
-def test_free_movement_from_rest_learns_the_torque_change_optimum(system, optimum):
+def test_free_movement_from_rest_learns_the_torque_change_optimum(system, optimum,
+                                                                  record_property):
     request = goal_request('free-rest')
     # A goal the controller cannot learn, sent while the first is being learned: it waits
     # its turn and is answered, not dropped.
@@ -229,7 +242,7 @@ def test_free_movement_from_rest_learns_the_torque_change_optimum(system, optimu
     distance = np.linalg.norm(np.subtract(MOVEMENT.goal, MOVEMENT.start))
     assert msgs[0].terminal_position_error == pytest.approx(distance, rel=1e-9)
     assert msgs[0].cost_torque_change == 0.0
-    _check_learned(system, 'free-rest', final, optimum, Arm(), path_tol=0.5e-3)
+    _check_learned(system, 'free-rest', msgs, optimum, Arm(), 0.5e-3, record_property)
     refused = system.wait_end('unreachable')
     assert len(refused) == 1 and refused[0].state == IlcIteration.STATE_FAILED
     assert 'goal' in refused[0].message and 'unreachable' in refused[0].message
@@ -238,7 +251,7 @@ def test_free_movement_from_rest_learns_the_torque_change_optimum(system, optimu
         final.stamp.sec * 10**9 + final.stamp.nanosec
 
 
-def test_free_movement_from_a_minimum_jerk_command(system, optimum):
+def test_free_movement_from_a_minimum_jerk_command(system, optimum, record_property):
     assert all(r.successful for r in system.set('ilc', initial_command='min-jerk'))
     try:
         msgs = system.learn(goal_request('free-min-jerk'))
@@ -251,11 +264,11 @@ def test_free_movement_from_a_minimum_jerk_command(system, optimum):
     # The minimum-jerk plan already reaches the goal; learning lowers its C_T.
     assert msgs[0].terminal_position_error < 1e-4
     assert msgs[0].cost_torque_change > 1.02 * final.cost_torque_change
-    _check_learned(system, 'free-min-jerk', final, optimum, Arm(), path_tol=0.5e-3)
+    _check_learned(system, 'free-min-jerk', msgs, optimum, Arm(), 0.5e-3, record_property)
 
 
 @pytest.mark.slow
-def test_slowdown_gamma_04_error_falls_as_in_fig9(system, optimum):
+def test_slowdown_gamma_04_error_falls_as_in_fig9(system, optimum, record_property):
     # 16 iterations: measured from the simulator's one-message record of each rollout (the
     # same states as its joint_states, test_ros_ilc_plant.py), which costs the controller
     # far less than 601 messages; the measurement applies at the next configure.
@@ -277,10 +290,10 @@ def test_slowdown_gamma_04_error_falls_as_in_fig9(system, optimum):
     assert 12 <= final.iteration <= 25
     costs = np.array([m.cost_torque_change for m in msgs])
     assert np.all(np.diff(costs) > 0)
-    _check_learned(system, 'gamma-0.4', final, optimum, Arm(), path_tol=0.5e-3)
+    _check_learned(system, 'gamma-0.4', msgs, optimum, Arm(), 0.5e-3, record_property)
 
 
-def test_payload_unknown_to_the_planner_is_learned(system):
+def test_payload_unknown_to_the_planner_is_learned(system, record_property):
     # The planner's plan for its own arm (no payload) is the first command on the /payload
     # simulator: iteration 0 plays it open loop there.
     msgs = system.learn(goal_request('payload'), ns='/payload')
@@ -290,10 +303,13 @@ def test_payload_unknown_to_the_planner_is_learned(system):
     assert final.terminal_position_error < 0.5e-3
     true = system.plan('true-optimum', payload_mass=PAYLOAD)
     wrong = system.plan('wrong-model')
-    deviation, _ = _check_learned(system, 'payload', final, true, Arm(), path_tol=1e-3)
+    deviation, _ = _check_learned(system, 'payload', msgs, true, Arm(), 1e-3, record_property)
     # It left the wrong model's path for the true optimum's.
     hand = _hand(Arm(), system.learned_of('payload'))
-    assert np.max(np.linalg.norm(hand - wrong.hand, axis=1)) > 1e-3 > deviation
+    left = float(np.max(np.linalg.norm(hand - wrong.hand, axis=1)))
+    record_property('open_loop_miss_mm', float(f'{1e3 * msgs[0].terminal_position_error:.3g}'))
+    record_property('path_vs_wrong_model_plan_mm', float(f'{1e3 * left:.3g}'))
+    assert left > 1e-3 > deviation
 
 
 @pytest.mark.parametrize('name, value, reason', [

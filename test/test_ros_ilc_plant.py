@@ -52,6 +52,9 @@ class Plants:
         rclpy.init(context=self.context)
         self.node = LifecycleNode('plant_test', namespace='/plant', context=self.context)
         self.plants = {m: SimulatorPlant(self.node, TIMEOUT, 20_000, m) for m in MEASUREMENTS}
+        for measurement, plant in self.plants.items():
+            # Rollout ids must differ between the plants that share the simulator.
+            plant.prefix = measurement
         # Nothing serves this namespace.
         self.nowhere_node = LifecycleNode('nowhere_test', namespace='/nowhere',
                                           context=self.context)
@@ -129,7 +132,8 @@ def test_refusals_and_samples_off_the_grid_raise(plants):
         plant.rollout(REST, t, np.ones((t.size, 2)))
     # 1.5 ms samples: the simulator steps at 1 ms, so every other sample time has no sample.
     off = np.arange(11) * 1.5e-3
-    with pytest.raises(SimulatorError, match='no sample at t = 0.0015 s'):
+    with pytest.raises(SimulatorError,
+                       match='no sample at t = 0.0015 s .5 of 11 sample times missing'):
         plant.rollout(REST, off, np.zeros((off.size, 2)))
 
 

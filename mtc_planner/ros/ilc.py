@@ -580,10 +580,12 @@ class SimulatorPlant:
         wanted = np.round((t - t[0]) * _NS_PER_S).astype(np.int64).tolist()
         missing = [k for k, offset in enumerate(wanted) if offset not in rows]
         if missing:
+            others = len(set(rows) - set(wanted))
             raise SimulatorError(
                 f'rollout {rollout_id}: no sample at t = {t[missing[0]] - t[0]:.6g} s '
-                f'({len(missing)} of {t.size} missing; sample times must lie on the '
-                'simulator\'s step grid)')
+                f'({len(missing)} of {t.size} sample times missing, {others} samples at other '
+                'times): sample times must lie on the simulator\'s step grid, and one '
+                'simulator only may play this controller\'s profiles')
         return np.array([rows[offset] for offset in wanted])
 
     def _play(self, x0, t, z, timeout, rollout_id):
