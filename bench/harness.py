@@ -14,8 +14,10 @@ import datetime
 import gc
 import importlib.metadata
 import os
+from pathlib import Path
 import platform
 import pstats
+import subprocess
 import time
 
 import numpy as np
@@ -24,7 +26,7 @@ from mtc_planner.core.arm import Arm, ArmParams
 from mtc_planner.core.problem import MovementProblem
 from mtc_planner.core.targets import MOVEMENTS, TARGETS
 
-__all__ = ['summary', 'measure', 'machine_info', 'versions', 'today', 'bench_problem',
+__all__ = ['summary', 'measure', 'machine_info', 'versions', 'source', 'today', 'bench_problem',
            'BENCH_MOVEMENTS', 'via_problem', 'three_link_params', 'three_link_problem',
            'sweep_problem', 'hand_path_difference_mm', 'profile_top']
 
@@ -167,6 +169,27 @@ def versions() -> dict:
             'casadi': _version('casadi'), 'rclpy': _version('ros-rclpy', 'rclpy')}
 
 
+def source() -> dict:
+    """
+    Return the code measured: the git commit and whether the work tree differs from it.
+
+    ``MTC_BENCH_COMMIT`` in the environment names the commit of an exported tree (no .git).
+    """
+    root = Path(__file__).resolve().parents[1]
+    commit = os.environ.get('MTC_BENCH_COMMIT')
+    if commit:
+        return {'commit': commit, 'dirty': False, 'exported': True}
+    try:
+        commit = subprocess.run(['git', '-C', str(root), 'rev-parse', 'HEAD'],
+                                capture_output=True, text=True, check=True).stdout.strip()
+        status = subprocess.run(['git', '-C', str(root), 'status', '--porcelain',
+                                 '--untracked-files=no'], capture_output=True, text=True,
+                                check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return {'commit': None, 'dirty': None, 'exported': False}
+    return {'commit': commit, 'dirty': bool(status.strip()), 'exported': False}
+
+
 def today() -> str:
     """Return the current date and time, ISO 8601 with the UTC offset."""
     return datetime.datetime.now(datetime.timezone.utc).astimezone().isoformat(
@@ -239,11 +262,11 @@ def hand_path_difference_mm(problem: MovementProblem, t, hand, reference) -> flo
         Times of ``hand``, s.
     hand : ndarray, shape (M, 2)
         Hand positions of the method, m.
-    reference : TorqueChangeResult
-        The reference solution (its nodes are interpolated at ``t``).
+    reference : OptimizeResult
+        The reference solution, with ``joint_positions_at(t)`` (rad, shape (M, n)).
 
     """
     t = np.clip(np.asarray(t, dtype=float), 0.0, problem.duration)
-    q = reference.nodes.sample(t)['q']
+    q = reference.joint_positions_at(t)
     ref_hand = problem.arm.forward_kinematics(q)
     return float(1e3 * np.max(np.linalg.norm(np.asarray(hand) - ref_hand, axis=1)))

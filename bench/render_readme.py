@@ -54,7 +54,10 @@ def _table(head, rows) -> list:
 def _header(res) -> list:
     m, v = res.get('machine', {}), res.get('versions', {})
     load = ', '.join(f'{x:.2f}' for x in m.get('load_average_at_start', []))
-    lines = [f"Measured by `make bench` ({res.get('date', '?')}, {res.get('wall_s', 0):.0f} s) "
+    src = res.get('source', {})
+    commit = (src.get('commit') or '?')[:10] + (' with local changes' if src.get('dirty') else '')
+    lines = [f"Measured by `make bench` ({res.get('date', '?')}, commit {commit}, "
+             f"{res.get('wall_s', 0):.0f} s) "
              f"on {m.get('cpu', '?')}, {m.get('cores', '?')} cores, "
              f"{m.get('memory_gib', '?')} GiB, {m.get('os', '')} (load average at start "
              f'{load}: the cores are shared). Python {v.get("python")}, numpy '
@@ -76,9 +79,9 @@ def _targets(res) -> list:
     for t in res.get('targets', []):
         verdict = {True: 'met', False: '**missed**', None: 'not measured'}[t['met']]
         measured = 'n/a' if t['measured'] is None else f"{_num(t['measured'])} {t['unit']}"
-        rows.append((t['target'], measured, verdict, t.get('limit') or ''))
-    return ['### Targets', ''] + _table(('target', 'measured', 'verdict', 'what limits it'),
-                                        rows)
+        rows.append((t['target'], measured, verdict, t.get('limit') or t.get('note') or ''))
+    return ['### Targets', ''] + _table(('target', 'measured', 'verdict',
+                                         'what limits it (measured)'), rows)
 
 
 def _solver_rows(doc, label) -> list:
@@ -133,6 +136,10 @@ def _node(res) -> list:
         return ['### 3. Planner node over DDS', '', 'Not measured (see the results).', '']
     rows = []
     count = node.get('min-torque-change', {}).get('sequential', {}).get('count')
+    after = node.get('first_after_settle')
+    settled = '' if not after else (
+        f"; to a fresh node one second after its endpoints matched: "
+        f"{_num(after['latency_ms'])} ms (solve {_num(after['solve_ms'])} ms)")
     for model in ('min-torque-change', 'min-jerk'):
         r = node.get(model, {})
         s, b = r.get('sequential', {}), r.get('burst', {})
@@ -144,10 +151,12 @@ def _node(res) -> list:
     return ['### 3. Planner node over DDS', '',
             'PlanRequest published in this process, PlanResult received from `planner_node` '
             f"in another ({node.get('movement')}); {count} sequential requests per model, "
-            'then a burst. Node start to ready: '
+            'then a burst. Node start to matched endpoints: '
             f"{_num(node.get('startup_s'))} s; first request: "
-            f"{_num(node.get('first_request_ms'))} ms; every answer checked against the "
-            f"in-process plan: {'passed' if node.get('correct') else 'FAILED'}.", ''] + _table(
+            f"{_num(node.get('first_request_ms'))} ms end to end (node-reported solve "
+            f"{_num(node.get('first_request_solve_ms'))} ms){settled}; every answer checked "
+            'against the in-process plan: '
+            f"{'passed' if node.get('correct') else 'FAILED'}.", ''] + _table(
         ('model', 'p50 ms', 'p99 ms', 'node solve p50 ms', 'burst', 'burst wall s',
          'throughput /s', 'burst p50 ms', 'burst p99 ms'), rows)
 

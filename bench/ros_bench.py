@@ -38,7 +38,8 @@ from mtc_planner.ros.dds_env import clean_stale_shm, local_ros_env
 
 from bench.harness import profile_top, sweep_problem
 
-__all__ = ['RosSession', 'planner_latency', 'simulator_speed', 'learning_over_ros']
+__all__ = ['RosSession', 'planner_latency', 'first_request_after', 'simulator_speed',
+           'learning_over_ros']
 
 # Longest wait for an answer, s.
 _TIMEOUT = 60.0
@@ -67,6 +68,10 @@ class RosSession:
         """Choose the environment (a random domain, local discovery); start nothing yet."""
         self.env = local_ros_env(base={k: v for k, v in os.environ.items()
                                        if k != 'ROS_DOMAIN_ID'})
+        # The nodes run the code of this tree, whichever copy of the package is installed.
+        root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+        self.env['PYTHONPATH'] = os.pathsep.join(
+            p for p in (root, self.env.get('PYTHONPATH', '')) if p)
         # This process's participant: local discovery too, the session's domain (given to
         # rclpy.init, so the caller's own ROS_DOMAIN_ID is left alone).
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -172,14 +177,17 @@ def planner_latency(quick: bool = False, sequential: int = None, burst: int = No
     Returns
     -------
     dict
-        ``startup_s`` (process start to ready on the graph), ``first_request`` (ms, the
-        first torque-change request), per model ``sequential`` latencies (p50, p99, extremes,
-        ms) with the node's reported ``solve_time`` p50 beside them, and ``burst``
-        (200 requests published at once: wall time to the last answer, throughput, latency
-        percentiles); ``correct`` whether every answer succeeded with the in-process path.
+        ``startup_s`` (process start to matched endpoints), ``first_request_ms`` (the first
+        torque-change request, sent as soon as the endpoints matched) with the node's
+        ``first_request_solve_ms`` (compilation would show there), per model
+        ``sequential`` latencies (p50, p99, extremes, ms) with the node's reported
+        ``solve_time`` p50 beside them, and ``burst`` (requests published at once: wall
+        time to the last answer, throughput, latency percentiles); ``correct`` whether every
+        answer succeeded with the in-process path. Unless ``quick``, ``first_after_settle``:
+        the first request to a second, fresh node sent one second after its endpoints
+        matched (:func:`first_request_after`), which separates DDS start-up from the node.
 
     """
-    from mtc_planner_msgs.msg import PlanRequest, PlanResult
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     from mtc_planner.ros import convert
@@ -199,13 +207,7 @@ def planner_latency(quick: bool = False, sequential: int = None, burst: int = No
             outcome = convert.decode_plan_result(data)
             answers[outcome.request_id] = (arrived, outcome)
 
-        pub = ros.node.create_publisher(PlanRequest, 'plan_request', qos)
-        ros.node.create_subscription(PlanResult, 'plan_result', on_result, qos, raw=True)
-        t0 = time.perf_counter()
-        ros.start('mtc_planner.ros.planner')
-        ros.spin_until(lambda: pub.get_subscription_count() > 0 and
-                       ros.node.count_publishers('plan_result') > 0, 'planner_node',
-                       timeout=_STARTUP_TIMEOUT)
+        pub, t0 = _start_planner(ros, qos, on_result)
         out['startup_s'] = time.perf_counter() - t0
         sent = {}
 
@@ -224,6 +226,7 @@ def planner_latency(quick: bool = False, sequential: int = None, burst: int = No
         send('first', 'min-torque-change')
         ros.spin_until(lambda: 'first' in answers, 'the first answer')
         out['first_request_ms'] = 1e3 * (answers['first'][0] - sent['first'])
+        out['first_request_solve_ms'] = 1e3 * answers['first'][1].solve_time
         check('first', 'min-torque-change')
         for model in ('min-torque-change', 'min-jerk'):
             lat, solve = [], []
@@ -249,7 +252,57 @@ def planner_latency(quick: bool = False, sequential: int = None, burst: int = No
                                    'latency': _percentiles([answers[r][0] - sent[r]
                                                             for r in ids])}
     out['correct'] = not out['errors']
+    if not quick:
+        out['first_after_settle'] = first_request_after(1.0)
     return out
+
+
+def _start_planner(ros, qos, on_result):
+    """Start planner_node, wait until both topics are matched; return (publisher, t_start)."""
+    from mtc_planner_msgs.msg import PlanRequest, PlanResult
+
+    pub = ros.node.create_publisher(PlanRequest, 'plan_request', qos)
+    sub = ros.node.create_subscription(PlanResult, 'plan_result', on_result, qos, raw=True)
+    t0 = time.perf_counter()
+    ros.start('mtc_planner.ros.planner')
+    ros.spin_until(lambda: pub.get_subscription_count() > 0 and sub.get_publisher_count() > 0,
+                   'planner_node', timeout=_STARTUP_TIMEOUT)
+    return pub, t0
+
+
+def first_request_after(settle_s: float) -> dict:
+    """
+    Return the first torque-change request's latency to a fresh planner, ``settle_s`` after.
+
+    Returns
+    -------
+    dict
+        ``settle_s``, ``latency_ms`` (publish to answer) and ``solve_ms`` (node-reported).
+
+    """
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from mtc_planner.ros import convert
+
+    problem = sweep_problem(0.5)
+    answers = {}
+    with RosSession() as ros:
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+
+        def on_result(data):
+            answers['first'] = (time.perf_counter(), convert.decode_plan_result(data))
+
+        pub, _ = _start_planner(ros, qos, on_result)
+        end = time.monotonic() + settle_s
+        while time.monotonic() < end:
+            ros.executor.spin_once(timeout_sec=0.01)
+        start = time.perf_counter()
+        pub.publish(_request('first', problem, 'min-torque-change'))
+        ros.spin_until(lambda: 'first' in answers, 'the first answer')
+    arrived, outcome = answers['first']
+    return {'settle_s': settle_s, 'latency_ms': 1e3 * (arrived - start),
+            'solve_ms': 1e3 * outcome.solve_time,
+            'success': outcome.status == convert.STATUS_SUCCESS}
 
 
 def _profile_torques(duration: float, dt: float) -> tuple:

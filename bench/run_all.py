@@ -97,7 +97,7 @@ def main(argv=None) -> int:
                         help='run these sections only (names as in the results)')
     args = parser.parse_args(argv)
     t_start = time.perf_counter()
-    res = {'date': harness.today(), 'quick': bool(args.quick),
+    res = {'date': harness.today(), 'quick': bool(args.quick), 'source': harness.source(),
            'machine': harness.machine_info(), 'versions': harness.versions(),
            'section_wall_s': {}, 'failed': []}
     for name, run in _sections(args.quick):

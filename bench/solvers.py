@@ -11,9 +11,10 @@ collocation baseline and scipy's solve_bvp), the script
    (joint angles, velocities and torques at both ends) match X_0 and X_f of eq. 5.4 and its
    C_T agrees with the reference's within :data:`CT_RTOL`;
 2. measures the largest hand-path difference (mm) from the reference, the most accurate
-   solution: the project's multiple shooting with a 10 ms DOP853 step and tol 1e-12
-   (numpy backend, so every process computes the same one), which the baselines confirm to
-   1e-7 mm;
+   solution at hand: scipy's solve_bvp at tol 1e-8 (:data:`REFERENCE_TOL`; C_T agrees with
+   the project's multiple shooting on a 10 ms DOP853 step to 1e-12 relative, and the hand
+   paths to 1e-8 mm), an algorithm independent of the project's solvers and computed the
+   same way in every process;
 3. only then times repeated solves (median, quartiles, extremes).
 
 A project solve is ``plan_min_torque_change(problem, method)``: solver set-up, iterations
@@ -54,14 +55,15 @@ BC_ATOL = 1e-6
 ACCURACY_MM = 0.01
 # A project solve slower than this (s) is timed once and not run on the other movements.
 _SLOW_S = 5.0
-# Options of the reference solution (see the module docstring).
-REFERENCE_OPTIONS = {'method': 'msn', 'backend': 'numpy', 'max_step': 0.01, 'min_steps': 10,
-                     'tol': 1e-12}
+# solve_bvp's tolerance for the reference solution (see the module docstring).
+REFERENCE_TOL = 1e-8
 
 
 def reference(problem: MovementProblem):
     """Return the reference solution of ``problem`` (see the module docstring)."""
-    res = plan_min_torque_change(problem, **REFERENCE_OPTIONS)
+    from bench.baselines.solve_bvp import solve_state_costate_bvp
+
+    res = solve_state_costate_bvp(problem, tol=REFERENCE_TOL)
     if not res.success:
         raise RuntimeError(f'the reference solve failed: {res.message}')
     return res
@@ -78,7 +80,7 @@ def check_solution(problem: MovementProblem, res, ref) -> dict:
     res : mapping
         A result with ``t`` (M,), ``joint_positions``, ``joint_velocities``, ``torques``
         (M, n), ``hand`` (M, 2), ``cost_torque_change`` and ``success``.
-    ref : TorqueChangeResult
+    ref : OptimizeResult
         The reference solution (:func:`reference`).
 
     Returns

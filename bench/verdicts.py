@@ -13,7 +13,7 @@ from __future__ import annotations
 
 __all__ = ['evaluate', 'project_row', 'FREE_TARGET_MS', 'OTHER_TARGET_MS', 'NUMPY_TARGET_MS',
            'CASADI_FACTOR', 'MINJERK_RATE', 'NODE_P50_MS', 'SIM_FACTOR', 'LEARN_WALL_S',
-           'FIRST_REQUEST_MS']
+           'FIRST_COMPILE_FACTOR']
 
 FREE_TARGET_MS = 0.5        # free point-to-point solve, numba, at 0.01 mm
 CASADI_FACTOR = 100.0       # ... and this many times faster than CasADi/IPOPT's solve alone
@@ -23,9 +23,9 @@ MINJERK_RATE = 50_000.0     # minimum-jerk point-to-point plans per second
 NODE_P50_MS = 5.0           # planner node, torque-change request, end to end
 SIM_FACTOR = 100.0          # simulator real-time factor
 LEARN_WALL_S = 10.0         # learning controller converged within
-# A first request within this of sending is not paying for compilation (numba compiles in
-# seconds), ms.
-FIRST_REQUEST_MS = 100.0
+# The first request's solve within this factor of the steady median (at least 1 ms) pays no
+# compilation (numba compiles in seconds).
+FIRST_COMPILE_FACTOR = 10.0
 ACCURACY_MM = 0.01
 
 
@@ -63,7 +63,7 @@ def _solver_limit(row) -> str:
 
 def _row(target, measured, met, limit='', unit=''):
     return {'target': target, 'measured': measured, 'unit': unit, 'met': met,
-            'limit': '' if met else limit}
+            'limit': '' if met else limit, 'note': ''}
 
 
 def _solver_targets(res) -> list:
@@ -120,7 +120,8 @@ def evaluate(res: dict) -> list:
     -------
     list of dict
         ``target`` (text), ``measured`` (number or None), ``unit``, ``met`` (bool or None
-        when not measured) and ``limit`` (what limits a missed target, from the results).
+        when not measured), ``limit`` (what limits a missed target, from the results) and
+        ``note`` (context shown whether met or not).
 
     """
     out = _solver_targets(res)
@@ -138,19 +139,28 @@ def evaluate(res: dict) -> list:
                     f'the solve is {solve:.2f} ms of it (node-reported p50); the rest is DDS '
                     'transport, executor wake-ups and message conversion' if solve else '',
                     'ms'))
-    first = node.get('first_request_ms')
-    out.append(_row(f'first request pays no compilation (first-request latency <= '
-                    f'{FIRST_REQUEST_MS:g} ms)', first,
-                    None if first is None else bool(first <= FIRST_REQUEST_MS),
-                    'the first request is slower than any later one: lazy initialisation '
-                    'on the first request', 'ms'))
+    first = node.get('first_request_solve_ms')
+    latency = node.get('first_request_ms')
+    settled = node.get('first_after_settle', {})
+    steady = solve or 0.0
+    note = '' if latency is None else (
+        f'end to end {latency:.0f} ms when sent as soon as the endpoints matched'
+        + (f", {settled['latency_ms']:.0f} ms one second later" if settled else '')
+        + ': the rest is DDS start-up, not the node')
+    ok = None if first is None else bool(first <= FIRST_COMPILE_FACTOR * max(steady, 1.0))
+    out.append(_row(f"no compilation on a request: the first request's solve (node-reported) "
+                    f'within {FIRST_COMPILE_FACTOR:g} x the steady p50', first, ok,
+                    f'first solve {first:.1f} ms against a steady {steady:.2f} ms; {note}'
+                    if first is not None else note, 'ms'))
+    out[-1]['note'] = note
     sim = res.get('simulator', {})
     factor = sim.get('real_time_factor')
     core = sim.get('core_plant', {})
     limit = ''
     if core:
-        limit = (f"the core plant alone (no ROS) runs at {core['real_time_factor']:.1f} x real "
-                 f"time; {_profile_text(core.get('profile'))}")
+        limit = (f"the core plant alone (no ROS, same blocks) runs at "
+                 f"{core['real_time_factor']:.0f} x real time, so the node's publishing (three "
+                 "messages a step through rclpy) takes the rest")
     out.append(_row(f'simulator >= {SIM_FACTOR:g} x real time (1 kHz, publishing)', factor,
                     None if factor is None else bool(factor >= SIM_FACTOR), limit, 'x'))
     learn = res.get('learning', {})

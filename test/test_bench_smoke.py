@@ -147,7 +147,6 @@ def test_render_between_the_markers():
 
 
 @pytest.mark.ros
-@pytest.mark.slow
 def test_planner_node_round_trips():
     from bench import ros_bench
     out = ros_bench.planner_latency(sequential=2, burst=3)
@@ -156,7 +155,6 @@ def test_planner_node_round_trips():
 
 
 @pytest.mark.ros
-@pytest.mark.slow
 def test_simulator_executes_the_profile():
     from bench import ros_bench
     out = ros_bench.simulator_speed(duration=0.3, repeats=1)

@@ -66,8 +66,9 @@ def solve_state_costate_bvp(problem: MovementProblem, tol: float = DEFAULT_TOL,
         the start of the next); ``joint_positions``, ``joint_velocities``, ``torques``
         (M, n) rad, rad/s, N m; ``hand`` (M, 2) m;
         ``cost_torque_change``; ``via_times`` (m,) s; ``success``, ``status``, ``message``,
-        ``nodes`` (final mesh size per phase); ``solve_time`` (s, guess included) and
-        ``sol`` (solve_bvp's result).
+        ``nodes`` (final mesh size per phase); ``solve_time`` (s, guess included),
+        ``sol`` (solve_bvp's result) and ``joint_positions_at(t)``, its interpolant: joint
+        angles (M, n) at times t (M,).
 
     """
     if not isinstance(problem, MovementProblem):
@@ -144,9 +145,22 @@ def solve_state_costate_bvp(problem: MovementProblem, tol: float = DEFAULT_TOL,
     cost = float(sol.y[P * d + idx.cost(n), -1])
     x = np.concatenate(xs)
     q = x[:, idx.theta(n)]
+
+    def joint_positions_at(t):
+        # solve_bvp's C1 cubic interpolant of the phase holding each time.
+        t = np.asarray(t, dtype=float)
+        p = np.clip(np.searchsorted(bounds, t, side='right') - 1, 0, P)
+        out = np.empty((t.size, n))
+        for k in np.unique(p):
+            rows = p == k
+            s_k = (t[rows] - bounds[k]) / (bounds[k + 1] - bounds[k])
+            out[rows] = sol.sol(s_k)[k * d + idx.theta(n).start:k * d + idx.theta(n).stop].T
+        return out
+
     return OptimizeResult(
         method='solve_bvp', t=np.concatenate(ts), joint_positions=q,
         joint_velocities=x[:, idx.theta_dot(n)], torques=x[:, idx.z(n)],
         hand=arm.forward_kinematics(q), cost_torque_change=cost, via_times=bounds[1:-1],
         success=bool(sol.success), status=int(sol.status), message=sol.message,
-        nodes=int(sol.x.size), solve_time=solve_time, sol=sol)
+        nodes=int(sol.x.size), solve_time=solve_time, sol=sol,
+        joint_positions_at=joint_positions_at)
