@@ -171,7 +171,7 @@ def versions() -> dict:
 
 def source() -> dict:
     """
-    Return the code measured: the git commit and whether the work tree differs from it.
+    Return the code measured: the git commit and the tracked files changed since it.
 
     ``MTC_BENCH_COMMIT`` in the environment names the commit of an exported tree (no .git).
     """
@@ -187,7 +187,9 @@ def source() -> dict:
                                 check=True).stdout
     except (OSError, subprocess.CalledProcessError):
         return {'commit': None, 'dirty': None, 'exported': False}
-    return {'commit': commit, 'dirty': bool(status.strip()), 'exported': False}
+    changed = sorted(line[3:] for line in status.splitlines() if line.strip())
+    return {'commit': commit, 'dirty': bool(changed), 'changed_files': changed,
+            'exported': False}
 
 
 def today() -> str:
