@@ -56,8 +56,9 @@ def _header(res) -> list:
     load = ', '.join(f'{x:.2f}' for x in m.get('load_average_at_start', []))
     src = res.get('source', {})
     changed = ', '.join(src.get('changed_files', [])) or 'files'
-    commit = (src.get('commit') or '?')[:10] + (f' with local changes to {changed}'
-                                                 if src.get('dirty') else '')
+    commit = (src.get('commit') or '?')[:10]
+    if src.get('dirty'):
+        commit += f' with local changes to {changed}'
     lines = [f"Measured by `make bench` ({res.get('date', '?')}, commit {commit}, "
              f"{res.get('wall_s', 0):.0f} s) "
              f"on {m.get('cpu', '?')}, {m.get('cores', '?')} cores, "
