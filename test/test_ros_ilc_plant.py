@@ -110,6 +110,27 @@ def test_both_measurements_give_the_states_of_the_in_process_plant(plants):
     np.testing.assert_allclose(measured['joint_states'][:, 4:], z, rtol=0.0, atol=1e-12)
 
 
+def test_lost_joint_states_are_taken_from_the_rollout_record(plants, monkeypatch):
+    plant = plants.plants['joint_states']
+    x0, t, z = _min_jerk()
+    complete = plants.plants['executed_trajectory'].rollout(x0, t, z)
+    # Lose every tenth sample on the way to the plant.
+    seen = []
+    keep = plant._on_joint_state
+
+    def lossy(data):
+        seen.append(data)
+        if len(seen) % 10:
+            keep(data)
+
+    monkeypatch.setattr(plant, '_on_joint_state', lossy)
+    subscription = plant._subs[1]
+    monkeypatch.setattr(subscription, 'callback', lossy)
+    measured = plant.rollout(x0, t, z)
+    np.testing.assert_array_equal(measured, complete)
+    assert plant.filled >= t.size // 10
+
+
 @pytest.mark.parametrize('measurement', MEASUREMENTS)
 def test_an_aborted_rollout_raises_with_the_simulator_reason(plants, measurement):
     x0 = REST

@@ -103,6 +103,8 @@ _RESET_ATTEMPTS = 3
 # Readiness probe: its length (one simulator step at 1 kHz), s, and the wait for each, s.
 _PROBE_STEP = 1e-3
 _PROBE_TIMEOUT = 0.5
+# Period of the checks for joint_states lost on the way, while a rollout is awaited, s.
+_STALL_PERIOD = 0.02
 
 PARAMETERS = [
     ParamSpec('gamma', 1.0, 'slowdown factor gamma of the Newton correction, 0 < gamma <= 1 '
@@ -303,15 +305,17 @@ def request_plan(node, client, goal, model, *, wait_timeout, call_timeout, attem
 
 # =========================================================================== the plant
 class _Collection:
-    """What has arrived of the rollout being measured: samples, or its record, and status."""
+    """What has arrived of the rollout being measured: samples, its record, its status."""
 
     def __init__(self, rollout_id, measurement):
         self.id = rollout_id
         self.measurement = measurement
         self.samples = []          # JointStateSample in arrival order (joint_states)
-        self.executed = None       # TrajectoryArrays (executed_trajectory)
+        self.executed = None       # TrajectoryArrays, the simulator's record of the rollout
         self.status = None         # RolloutStatus
         self.error = ''
+        self.filled = 0            # samples taken from the record (lost joint_states)
+        self.latest_ns = -1        # latest stamp of any joint_states received, ns
         self.done = threading.Event()
 
     def received(self):
@@ -334,20 +338,44 @@ class _Collection:
             # A refused profile has a status only; a played one, its record first.
             self.done.set()
 
+    def stream_passed_end(self):
+        """
+        Return whether the joint_states missing now will not come: the stream is past the end.
+
+        The end is reported and the record is in, and a joint_states message stamped at or
+        after the rollout's last sample has arrived (its own last sample, or the idle arm's
+        re-published state). A reliable stream delivers in order, so an earlier sample still
+        missing has been lost.
+        """
+        traj = self.executed
+        if self.status is None or traj is None or not traj.t.size:
+            return False
+        end_ns = traj.stamp[0] * _NS_PER_S + traj.stamp[1] + int(round(traj.t[-1] * _NS_PER_S))
+        return self.latest_ns >= end_ns
+
     def rows_by_offset(self):
         """Return {time from the rollout's start, ns: state row (q, qd, z)}."""
-        if self.measurement == 'executed_trajectory':
-            traj = self.executed
+        rows = {}
+        traj = self.executed
+        if traj is not None:
             offsets = np.round(traj.t * _NS_PER_S).astype(np.int64).tolist()
-            rows = np.hstack([_joint_order(traj.joint_names, a) for a in
-                              (traj.positions, traj.velocities, traj.effort)])
-            return dict(zip(offsets, rows))
+            record = np.hstack([_joint_order(traj.joint_names, a) for a in
+                                (traj.positions, traj.velocities, traj.effort)])
+            rows = dict(zip(offsets, record))
+        if self.measurement == 'executed_trajectory':
+            return rows
         if not self.samples:
-            return {}
-        start = min(s.stamp_ns for s in self.samples)
-        return {s.stamp_ns - start: np.concatenate(
+            self.filled = len(rows)
+            return rows
+        # The record's stamp is the rollout's start; without it, the first sample's.
+        start = traj.stamp[0] * _NS_PER_S + traj.stamp[1] if traj is not None else \
+            min(s.stamp_ns for s in self.samples)
+        streamed = {s.stamp_ns - start: np.concatenate(
             [_joint_order(s.names, a) for a in (s.position, s.velocity, s.effort)])
             for s in self.samples}
+        self.filled = len(set(rows) - set(streamed))
+        rows.update(streamed)
+        return rows
 
 
 def _joint_order(names, values):
@@ -370,9 +398,12 @@ class SimulatorPlant:
     The measurement is either the ``joint_states`` samples whose frame_id is the rollout id
     (one per simulator step, the first at the reset state; complete once ``rollout_status``
     has come and as many samples as it counts), or the simulator's single
-    ``executed_trajectory`` message of the rollout: the same states, robust to a lost sample,
-    and one message to read instead of one per millisecond (Python subscribers pay about
-    0.2 ms of executor time per message on this machine's class of CPU).
+    ``executed_trajectory`` message of the rollout: the same states, and one message to read
+    instead of one per millisecond (Python subscribers pay about 0.2 ms of executor time per
+    message on this machine's class of CPU). With joint_states, the record is read too and
+    stands in for samples lost on the way: once the status and the record are in and the
+    stream has passed the rollout's last sample, the missing states are taken from the record
+    (a warning and ``filled`` say how many).
 
     Parameters
     ----------
@@ -408,17 +439,21 @@ class SimulatorPlant:
         self._abort = threading.Event()
         # Rollout ids are '<prefix>.<k>'; the node sets a prefix per run.
         self.prefix = 'rollout'
+        #: States of the last rollout taken from its record instead of joint_states.
+        self.filled = 0
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._reset = node.create_client(ResetArm, 'reset')
         self._profile_pub = node.create_lifecycle_publisher(JointTrajectory, 'torque_profile',
                                                             reliable)
+        # The record of each rollout is read in both modes: with joint_states, it stands in
+        # for samples lost on the way (a reliable stream still drops samples its writer's
+        # history no longer holds when the reader lags, as a Python reader does under load).
+        self._subs = [node.create_subscription(
+            JointTrajectory, 'executed_trajectory', self._on_executed, reliable, raw=True)]
         if measurement == 'joint_states':
-            self._data_sub = node.create_subscription(
+            self._subs.append(node.create_subscription(
                 JointState, 'joint_states', self._on_joint_state,
-                QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE), raw=True)
-        else:
-            self._data_sub = node.create_subscription(
-                JointTrajectory, 'executed_trajectory', self._on_executed, reliable, raw=True)
+                QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE), raw=True))
         self._status_sub = node.create_subscription(
             RolloutStatus, 'rollout_status', self._on_status,
             QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
@@ -427,7 +462,8 @@ class SimulatorPlant:
         """Destroy the plant's endpoints."""
         node = self._node
         node.destroy_client(self._reset)
-        node.destroy_subscription(self._data_sub)
+        for sub in self._subs:
+            node.destroy_subscription(sub)
         node.destroy_subscription(self._status_sub)
         node.destroy_lifecycle_publisher(self._profile_pub)
 
@@ -437,12 +473,14 @@ class SimulatorPlant:
         if current is None:
             return
         try:
-            sample = convert.decode_joint_state(data, frame_id=current.id)
+            sample = convert.decode_joint_state(data)
         except ValueError as error:
             sample, current.error = None, f'unreadable joint_states: {error}'
         with self._lock:
             if sample is not None:
-                current.samples.append(sample)
+                current.latest_ns = max(current.latest_ns, sample.stamp_ns)
+                if sample.frame_id == current.id:
+                    current.samples.append(sample)
             current.check_done()
 
     def _on_executed(self, data):
@@ -474,7 +512,7 @@ class SimulatorPlant:
                  node.count_subscribers(self._profile_pub.topic_name),
                  self._profile_pub.get_subscription_count())] + [
             (sub.topic_name, node.count_publishers(sub.topic_name), sub.get_publisher_count())
-            for sub in (self._data_sub, self._status_sub)]
+            for sub in (*self._subs, self._status_sub)]
 
     def _topics_matched(self):
         # Matched by every endpoint on the graph, so a simulator that has just appeared has
@@ -577,6 +615,12 @@ class SimulatorPlant:
         current = self._play(np.asarray(x0, dtype=float), t, np.asarray(z, dtype=float),
                              self.timeout, rollout_id)
         rows = current.rows_by_offset()
+        self.filled = current.filled
+        if current.filled:
+            self._node.get_logger().warn(
+                f'rollout {rollout_id}: {current.filled} of {current.status.samples} '
+                'joint_states not received by the end of the rollout; taken from its '
+                'executed_trajectory record')
         wanted = np.round((t - t[0]) * _NS_PER_S).astype(np.int64).tolist()
         missing = [k for k, offset in enumerate(wanted) if offset not in rows]
         if missing:
@@ -620,13 +664,19 @@ class SimulatorPlant:
                         max(0.0, deadline - time.monotonic()), self._abort)
             self._profile_pub.publish(convert.encode_joint_trajectory(
                 t - t[0], z=z, frame_id=rollout_id))
-            if not current.done.wait(max(0.0, deadline - time.monotonic())):
+            while not current.done.wait(
+                    min(_STALL_PERIOD, max(0.0, deadline - time.monotonic()))):
                 with self._lock:
-                    status = current.status
-                    what = 'no rollout_status' if status is None else \
-                        f'{current.received()} of the {status.samples} samples reported'
-                raise RolloutTimeout(f'rollout {rollout_id}: {what} within {timeout:g} s; '
-                                     'the simulator stopped answering')
+                    if current.measurement == 'joint_states' and \
+                            current.stream_passed_end():
+                        break
+                if time.monotonic() >= deadline:
+                    with self._lock:
+                        status = current.status
+                        what = 'no rollout_status' if status is None else \
+                            f'{current.received()} of the {status.samples} samples reported'
+                    raise RolloutTimeout(f'rollout {rollout_id}: {what} within {timeout:g} s; '
+                                         'the simulator stopped answering')
         finally:
             self._current = None
         if current.error:
@@ -951,6 +1001,7 @@ class IlcNode(LifecycleNode):
         pub = self._iteration_pub
         _wait_until(self.context, lambda: self.count_subscribers(pub.topic_name)
                     <= pub.get_subscription_count(), cfg.simulator_timeout, self._abort)
+        plant.prefix = f'{goal.goal_id}#{next(self._runs)}'
         try:
             problem = self._problem(goal, cfg)
             plant.wait_ready(cfg.simulator_timeout, problem.x0)
@@ -962,7 +1013,6 @@ class IlcNode(LifecycleNode):
             log.error(f'goal {goal.goal_id}: {error}')
             self._report(goal, IlcIteration.STATE_FAILED, str(error))
             return
-        plant.prefix = f'{goal.goal_id}#{next(self._runs)}'
         learner = IlcLearner(plant, problem, **cfg.learner)
         self._learner = learner
         if not self._running:
@@ -979,13 +1029,13 @@ class IlcNode(LifecycleNode):
             self._learner = None
         result = learner.result()
         record = result.history[-1] if result.history else None
-        if self._cancel_reason:
+        if self._cancel_reason and result.status != IlcStatus.CONVERGED:
             state, message = IlcIteration.STATE_CANCELLED, f'cancelled: {self._cancel_reason}'
         else:
             state = _STATE_OF.get(result.status, IlcIteration.STATE_FAILED)
             message = result.message
-        if record is not None and result.status in (IlcStatus.CONVERGED,
-                                                    IlcStatus.MAX_ITERATIONS):
+        if record is not None and self.context.ok() and \
+                result.status in (IlcStatus.CONVERGED, IlcStatus.MAX_ITERATIONS):
             self._learned_pub.publish(convert.encode_joint_trajectory(
                 result.t - result.t[0], result.states[:, :2], result.states[:, 2:4], None,
                 result.x, frame_id=goal.goal_id,
