@@ -41,13 +41,17 @@ $(VENV)/.stamp-pkg: $(VENV)/.stamp-msgs setup.py setup.cfg package.xml
 		--no-build-isolation -e .
 	touch $@
 
+# The venv's scripts (colcon, the console scripts) come first on PATH, as after activation.
+test: export PATH := $(abspath $(BIN)):$(PATH)
 test: setup
-	$(BIN)/python -m pytest test $(PYTEST_ARGS); rc=$$?; \
+	$(BIN)/python -m pytest test --durations=25 $(PYTEST_ARGS); rc=$$?; \
 		$(BIN)/python -m mtc_planner.ros.dds_env; exit $$rc
 
+test-fast: export PATH := $(abspath $(BIN)):$(PATH)
 test-fast: setup
 	$(BIN)/python -m pytest test -m 'not slow' $(PYTEST_ARGS)
 
+demo: export PATH := $(abspath $(BIN)):$(PATH)
 demo: setup
 	$(BIN)/mtc-demo --out runs
 

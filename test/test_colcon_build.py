@@ -19,12 +19,13 @@ pytestmark = [pytest.mark.slow, pytest.mark.colcon]
 @pytest.fixture(scope='module')
 def colcon_install(tmp_path_factory):
     """Build both packages with colcon into a temporary folder; return the install space."""
-    if shutil.which('colcon') is None:
+    colcon = shutil.which('colcon', path=f'{VENV / "bin"}:{os.environ.get("PATH", "")}')
+    if colcon is None:
         pytest.fail('colcon is not installed: run `make setup`')
     base = tmp_path_factory.mktemp('colcon')
     env = dict(os.environ, AMENT_PREFIX_PATH=str(VENV), CMAKE_PREFIX_PATH=str(VENV))
     cmd = [
-        'colcon', '--log-base', str(base / 'log'), 'build',
+        colcon, '--log-base', str(base / 'log'), 'build',
         '--base-paths', str(ROOT), str(ROOT / 'msg_defs'),
         '--build-base', str(base / 'build'), '--install-base', str(base / 'install'),
         '--cmake-args', '-G', 'Ninja', '-DBUILD_TESTING=OFF',
