@@ -199,3 +199,11 @@ def test_sigint_mid_run_stops_the_controller_cleanly(faults):
     faults.send('interrupted')
     faults.wait_report('interrupted')
     assert faults.ilc.stop(signal.SIGINT, timeout=5.0) == 0, faults.ilc.describe()
+
+
+def test_a_start_up_parameter_out_of_range_exits_with_2_naming_it(tmp_path):
+    # (Combinations of values are checked by config_from_values: test_ros_ilc_config.py.)
+    group = ProcessGroup(tmp_path, local_ros_env())
+    process = group.start(group.module('mtc_planner.ros.ilc', gamma=2.0), name='bad_ilc')
+    assert process.wait(timeout=TIMEOUT) == 2
+    assert 'gamma out of range' in process.output() and 'Traceback' not in process.output()

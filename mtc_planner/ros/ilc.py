@@ -60,6 +60,7 @@ from mtc_planner_msgs.msg import IlcIteration, PlanRequest, RolloutStatus
 from mtc_planner_msgs.srv import ComputePlan, ResetArm
 import numpy as np
 import rclpy
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -1079,7 +1080,8 @@ def main(argv=None):
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as error:
+    except (ValueError, InvalidParameterValueException) as error:
+        # A start-up value out of its declared range, or a bad combination of values.
         print(f'ilc_node: {error}')
         return 2
     finally:
