@@ -218,6 +218,13 @@ def _action_client(system):
 
 def test_action_reports_feedback_and_its_result(system):
     client = _action_client(system)
+    # The goal services can match before the feedback topic does, and a solve of a
+    # millisecond publishes all its feedback at once: one goal first lets discovery finish.
+    warm_up = client.send_goal_async(PlanMovement.Goal(request=request('action-warm-up')))
+    warm_handle = system.graph.spin_until(lambda: warm_up.done() and warm_up.result(),
+                                          'the warm-up goal to be accepted')
+    warm_result = warm_handle.get_result_async()
+    system.graph.spin_until(warm_result.done, 'the warm-up result')
     feedback = []
     goal_future = client.send_goal_async(
         PlanMovement.Goal(request=request('action', model='min-torque-change')),
