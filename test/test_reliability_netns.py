@@ -3,7 +3,8 @@
 """
 The system spread over "hosts": nodes in network namespaces of the test's own, over DDS.
 
-The test makes one namespace per host (planner, simulator, client) and a hub namespace
+The test makes one namespace per host (planner, simulator, learning controller, client)
+and a hub namespace
 holding a bridge, each host joined to it by a veth pair, with addresses in 10.213.0.0/24 that
 exist only inside these namespaces; nothing is routed to the test's own network. DDS discovers
 over that subnet (``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``) and carries data over UDP only
@@ -11,10 +12,10 @@ over that subnet (``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``) and carries data ove
 bypass the link). The namespaces are deleted afterwards whatever happens. Where they cannot
 be made (not root, no ``ip``), the tests skip with that reason.
 
-The learning controller's run across the link is not tested here (its node is still being
-finished); the planner and simulator are.
+A learning run crosses the link too when the learning controller is installed.
 """
 
+import importlib.util
 import json
 import os
 import shutil
@@ -29,7 +30,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.netns, pytest.mark.slow]
 
 SUBNET = '10.213.0'
 STARTUP = 300.0
-HOSTS = ('planner', 'sim', 'client')
+HOSTS = ('planner', 'sim', 'ilc', 'client')
 MOVE = ['--model', 'min-jerk', '--start', '-0.175', '0.3', '--goal', '0.075', '0.3',
         '--duration', '0.6']
 
@@ -174,3 +175,40 @@ def test_cutting_the_link_mid_run_is_reported_not_hung_on(hosts, tmp_path):
     assert client.returncode == 5, err  # no answer within --timeout
     assert 'no answer to' in err and 'within' in err, err
     assert planner.running(), planner.describe()
+
+
+_LEARN = '''
+import rclpy
+from mtc_planner_msgs.msg import IlcIteration, PlanRequest
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+rclpy.init()
+node = rclpy.create_node('netns_learner')
+qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+ended = []
+node.create_subscription(IlcIteration, 'ilc_iteration',
+                         lambda r: r.state != r.STATE_RUNNING and ended.append(r), qos)
+pub = node.create_publisher(PlanRequest, 'ilc_goal', qos)
+while not pub.get_subscription_count():
+    rclpy.spin_once(node, timeout_sec=0.1)
+goal = PlanRequest(request_id='across', duration=0.5)
+goal.start.x, goal.start.y, goal.goal.x, goal.goal.y = -0.175, 0.3, 0.075, 0.3
+pub.publish(goal)
+while not ended:
+    rclpy.spin_once(node, timeout_sec=0.1)
+print(ended[0].state, ended[0].iteration, ended[0].terminal_position_error, ended[0].message)
+'''
+
+
+@pytest.mark.skipif(importlib.util.find_spec('mtc_planner.ros.ilc') is None,
+                    reason='the learning controller (mtc_planner.ros.ilc) is not installed')
+def test_learning_run_across_the_link(hosts):
+    network, group = hosts
+    sim = group.start(network.argv('sim', group.module('mtc_planner.ros.arm_sim',
+                                                       real_time=False)), name='arm_sim')
+    ilc = group.start(network.argv('ilc', group.module('mtc_planner.ros.ilc')), name='ilc')
+    run = subprocess.run(network.argv('client', [sys.executable, '-c', _LEARN]),
+                         env=group.env, capture_output=True, text=True, timeout=STARTUP)
+    assert run.returncode == 0, run.stderr + sim.describe() + ilc.describe()
+    state, iteration, error, *message = run.stdout.split()
+    assert int(state) == 1, run.stdout + ilc.describe()  # IlcIteration.STATE_CONVERGED
+    assert float(error) < 1e-4 and int(iteration) >= 1, run.stdout
