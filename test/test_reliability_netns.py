@@ -4,9 +4,9 @@
 The system spread over "hosts": nodes in network namespaces of the test's own, over DDS.
 
 The test makes one namespace per host (planner, simulator, learning controller, client)
-and a hub namespace
-holding a bridge, each host joined to it by a veth pair, with addresses in 10.213.0.0/24 that
-exist only inside these namespaces; nothing is routed to the test's own network. DDS discovers
+and a hub namespace holding a bridge, each host joined to it by a veth pair, with addresses
+in 10.213.0.0/24 that exist only inside these namespaces; nothing is routed to the test's own
+network. DDS discovers
 over that subnet (``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``) and carries data over UDP only
 (``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``: the namespaces share /dev/shm, and shared memory would
 bypass the link). The namespaces are deleted afterwards whatever happens. Where they cannot
