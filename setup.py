@@ -15,6 +15,10 @@ console_scripts = [
     'ilc_node = mtc_planner.ros.ilc:main',
     'mtc-request = mtc_planner.cli.request:main',
     'mtc-demo = mtc_planner.cli.demo:main',
+    'recorder_node = mtc_planner.ros.recorder:main',
+    'mtc-plan = mtc_planner.cli.plan:main',
+    'mtc-replay = mtc_planner.cli.replay:main',
+    'mtc-bag = mtc_planner.cli.bag:main',
     'mtc-reproduce = mtc_planner.cli.reproduce:main',
 ]
 
