@@ -11,7 +11,8 @@ Interface (names relative to the node's namespace):
 
 - publishes ``joint_states`` (sensor_msgs/JointState: position rad, velocity rad/s, effort =
   actuator torque z N m), ``hand_position`` (geometry_msgs/PointStamped, m) and ``/clock``
-  (rosgraph_msgs/Clock) at every integration step, stamped with simulation time; the
+  (rosgraph_msgs/Clock) at every integration step (as fast as possible, hand_position and
+  /clock every ``fast.aux_every`` steps), stamped with simulation time; the
   header.frame_id of joint_states and hand_position is the id of the rollout being played
   (empty otherwise);
 - subscribes ``torque_profile`` (trajectory_msgs/JointTrajectory): a whole feed-forward
