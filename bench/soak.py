@@ -86,7 +86,7 @@ def _stop(proc, timeout=10.0):
 
 # ============================================================================ a client
 def _request_msg(client, k):
-    """The k-th request of a client: goals on a grid, so each answer's end point is its own."""
+    """Return a client's k-th request: goals on a grid, so each answer's end is its own."""
     from mtc_planner_msgs.msg import PlanRequest
 
     msg = PlanRequest(request_id=f'c{client}-{k}', duration=0.6,
@@ -200,6 +200,11 @@ def request_run(requests=1000, clients=4, warmup=100, timeout=120.0, max_growth=
         Seconds a client waits for its answers.
     max_growth : float
         Largest relative growth of the planner's resident memory over the measured round.
+    workdir : path-like, optional
+        Folder for the processes' logs and the clients' results; a new temporary one by
+        default.
+    env : dict, optional
+        Environment of the processes; local discovery on a random domain by default.
 
     """
     env = env or _env()
@@ -302,6 +307,13 @@ def simulator_run(sim_seconds=600.0, rate=1000.0, workdir=None, env=None, timeou
         Simulated time of the profile, s.
     rate : float
         Simulator rate, Hz.
+    workdir : path-like, optional
+        Folder for the logs and the recording (``workdir/soak``); a new temporary one by
+        default.
+    env : dict, optional
+        Environment of the processes; local discovery on a random domain by default.
+    timeout : float, optional
+        Seconds to wait for the rollout to end; default 120 s plus twice `sim_seconds`.
     sim_params, recorder_params : dict, optional
         Extra node parameters. The simulator runs in real time unless these say otherwise:
         as fast as possible, the recorder falls behind on a busy machine and its reliable

@@ -52,6 +52,12 @@ def request(request_id='r', model='min-jerk', start=(-0.175, 0.3), goal=(0.075, 
 
     Parameters
     ----------
+    request_id, model : str
+        PlanRequest fields.
+    start, goal : (x, y)
+        Hand positions, m.
+    duration : float
+        Movement time, s.
     arm : dict, optional
         PlanRequest.arm arrays by name; default empty (the node's arm).
     via : sequence of (x, y)
@@ -86,7 +92,7 @@ def _number(low, high, wild_share):
 
 @st.composite
 def _hand_point(draw, wild_share):
-    """A hand position, m: mostly inside the workspace, sometimes outside or not finite."""
+    """Draw a hand position, m: mostly inside the workspace, sometimes outside or not finite."""
     kind = draw(st.sampled_from(['in'] * 8 + ['out', 'wild']) if wild_share else st.just('in'))
     if kind == 'wild':
         return (draw(_WILD), draw(st.floats(-1.0, 1.0)))
@@ -105,6 +111,8 @@ def requests(draw, torque_change_share=0.1, wild_share=0.15, max_via=2):
 
     Parameters
     ----------
+    draw : callable
+        Hypothesis's draw (given by ``st.composite``).
     torque_change_share : float
         Share of min-torque-change requests (the rest are min-jerk, or an unknown model now
         and then). Their movements are kept short and simple (no via point, no spring, no
