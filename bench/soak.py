@@ -341,12 +341,17 @@ def simulator_run(sim_seconds=600.0, rate=1000.0, workdir=None, env=None, timeou
     timeout = timeout or 120.0 + 2.0 * sim_seconds
     os.environ.update(env)
     rollout = 'soak'
-    sim_params = {'real_time': True, **(sim_params or {})}
+    # Ten seconds of samples queued on both sides: the recorder, starved of CPU for a moment
+    # on a busy machine, catches up instead of losing what the default 1 s history overwrote
+    # (measured with depth 1000: 21 of 600,001 samples lost in two gaps).
+    depth = round(10 * rate)
+    sim_params = {'real_time': True, 'qos.depth': depth, **(sim_params or {})}
+    recorder_params = {'qos_depth': depth, **(recorder_params or {})}
     sim = _start(_module('mtc_planner.ros.arm_sim', rate=float(rate), **sim_params), env,
                  workdir, 'arm_sim')
     recorder = _start(_module('mtc_planner.ros.recorder', output_dir=str(workdir),
                               bag_name='soak', topics=['/joint_states'],
-                              **(recorder_params or {})), env, workdir, 'recorder')
+                              **recorder_params), env, workdir, 'recorder')
     rclpy.init()
     node = rclpy.create_node('soak_driver')
     statuses, recording = [], []
@@ -384,6 +389,7 @@ def simulator_run(sim_seconds=600.0, rate=1000.0, workdir=None, env=None, timeou
         rec_code = _stop(recorder, timeout=120.0)
         sim_code = _stop(sim)
     report = {'sim_seconds': sim_seconds, 'rate_hz': rate, 'simulator_parameters': sim_params,
+              'recorder_parameters': recorder_params,
               'rollout_status': None if status is None else int(status.status),
               'rollout_message': '' if status is None else status.message,
               'samples_sent': None if status is None else int(status.samples),
