@@ -63,7 +63,8 @@ def _header(res) -> list:
              f"{res.get('wall_s', 0):.0f} s) "
              f"on {m.get('cpu', '?')}, {m.get('cores', '?')} cores, "
              f"{m.get('memory_gib', '?')} GiB, {m.get('os', '')} (load average at start "
-             f'{load}: the cores are shared). Python {v.get("python")}, numpy '
+             f"{load}: the cores are shared; benchmark priority {res.get('priority', '?')}). "
+             f'Python {v.get("python")}, numpy '
              f'{v.get("numpy")}, scipy {v.get("scipy")}, numba {v.get("numba")}, casadi '
              f'{v.get("casadi")}, rclpy {v.get("rclpy")}. Every time is a median over '
              'repeats with its interquartile range and extremes (repeats in brackets); all '
@@ -112,7 +113,8 @@ def _solvers(res) -> list:
             'spring T4 -> T6 against 70 N/m (0.6 s), output every 1 ms. A project solve is '
             '`plan_min_torque_change(problem, method)` (set-up, iterations, sampling at '
             '1 ms). "path diff" is the largest hand-path difference from the reference '
-            '(multiple shooting, 10 ms DOP853 steps, tol 1e-12); "same problem": boundary '
+            "(scipy's solve_bvp at tol 1e-8, independent of the project's solvers); "
+            '"same problem": boundary '
             'values within 1e-6 and C_T within 0.01 % of the reference, checked before '
             'timing. CasADi: Hermite-Simpson, 250 intervals, IPOPT (`bench/baselines/`). '
             f'Warm-up in a fresh process (numba cache load or compile): {_num(warm)} s '

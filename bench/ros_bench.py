@@ -465,7 +465,8 @@ def learning_over_ros(quick: bool = False) -> dict:
         ros.spin_until(lambda: any(m.state in final for _, m in reports),
                        'the end of the learning run', timeout=120.0)
         arrived, last = next((a, m) for a, m in reports if m.state in final)
-    return {'available': True, 'converged': last.state == IlcIteration.STATE_CONVERGED,
+    return {'available': True, 'movement_s': problem.duration,
+            'converged': last.state == IlcIteration.STATE_CONVERGED,
             'state': int(last.state), 'message': last.message, 'iterations': int(last.iteration),
             'rollouts': int(last.rollouts), 'wall_time_s': float(last.wall_time),
             'bench_wall_s': arrived - start,

@@ -18,8 +18,10 @@ Sections (issue 9, "What to measure"):
    :func:`bench.ros_bench.learning_over_ros`);
 6. ``solvers.scaling``: solve time against output samples, via points and links.
 
-The document also holds the machine, the versions, the date, the wall time of every section
-and ``targets``, the verdicts of :func:`bench.verdicts.evaluate`. A section that fails is
+The document also holds the machine, the versions, the date, the commit measured, the wall
+time of every section and ``targets``, the verdicts of :func:`bench.verdicts.evaluate`. The
+script lowers its nice value by 10 where allowed (``priority``), for itself and the node
+processes it starts. A section that fails is
 recorded with its traceback and the script exits 1 after writing the rest.
 
 Usage: ``python bench/run_all.py --out bench/results.json [--quick]``.
@@ -42,6 +44,9 @@ if str(ROOT) not in sys.path:
 from bench import harness, verdicts  # noqa: E402
 
 __all__ = ['main', 'run_solvers']
+
+# Nice decrement of the benchmark process and its children.
+_NICE = 10
 
 
 def run_solvers(quick: bool, numba: bool) -> dict:
@@ -87,6 +92,20 @@ def _sections(quick: bool):
             ('learning', learning)]
 
 
+def _raise_priority() -> str:
+    """
+    Lower this process's nice value by 10 where allowed; return what was done.
+
+    The cores are shared with other jobs; a higher priority (inherited by the node processes
+    started later) keeps them from taking the CPU in the middle of a timed call.
+    """
+    try:
+        os.nice(-_NICE)
+    except OSError as error:
+        return f'unchanged ({error.strerror})'
+    return f'nice -{_NICE}'
+
+
 def main(argv=None) -> int:
     """Run the sections, write the results document; return 0, or 1 if a section failed."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
@@ -97,7 +116,9 @@ def main(argv=None) -> int:
                         help='run these sections only (names as in the results)')
     args = parser.parse_args(argv)
     t_start = time.perf_counter()
+    priority = _raise_priority()
     res = {'date': harness.today(), 'quick': bool(args.quick), 'source': harness.source(),
+           'priority': priority,
            'machine': harness.machine_info(), 'versions': harness.versions(),
            'section_wall_s': {}, 'failed': []}
     for name, run in _sections(args.quick):

@@ -173,8 +173,13 @@ def evaluate(res: dict) -> list:
     ros = learn.get('over_ros', {})
     if ros.get('available'):
         wall = ros.get('wall_time_s')
-        limit = (f"{ros.get('rollouts')} rollouts of the simulator, which runs at "
-                 f"{factor:.1f} x real time" if factor else '')
+        limit = ''
+        if factor and ros.get('rollouts'):
+            simulated = ros['rollouts'] * ros.get('movement_s', 0.5)
+            limit = (f"{ros['rollouts']} rollouts, {simulated:.1f} s simulated: at the "
+                     f"simulator's {factor:.1f} x real time that alone takes "
+                     f"{simulated / factor:.1f} s; the rest is the rollout protocol over DDS "
+                     '(reset, profile, samples)')
         out.append(_row(f'learning controller converged within {LEARN_WALL_S:g} s (ilc_node '
                         'on arm_sim_node over DDS)', wall,
                         None if wall is None else bool(ros.get('converged')
