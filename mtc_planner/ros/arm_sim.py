@@ -55,7 +55,6 @@ configures and activates itself at start.
 from dataclasses import dataclass
 import math
 import queue
-import signal
 import threading
 import time
 
@@ -63,8 +62,6 @@ from geometry_msgs.msg import PointStamped
 from mtc_planner_msgs.msg import RolloutStatus
 from mtc_planner_msgs.srv import ResetArm
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
@@ -84,6 +81,7 @@ from mtc_planner.ros.params import (
     install_validation,
     values,
 )
+from mtc_planner.ros.runner import autostart_lifecycle, run_node
 
 __all__ = ['SimConfig', 'ArmSimNode', 'PARAMETERS', 'config_from_values', 'main']
 
@@ -671,40 +669,8 @@ def main(argv=None):
         0 on a clean stop, 2 on invalid parameters or a failed start-up transition.
 
     """
-    # A shell starts background jobs with SIGINT ignored, and rclpy keeps it so; a node
-    # must still stop on SIGINT.
-    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-    rclpy.init(args=argv)
-    node = None
-    executor = SingleThreadedExecutor()
-    try:
-        node = ArmSimNode()
-        executor.add_node(node)
-        if node.config.autostart:
-            if node.trigger_configure() != TransitionCallbackReturn.SUCCESS or \
-                    node.trigger_activate() != TransitionCallbackReturn.SUCCESS:
-                print('arm_sim_node: start-up transition failed')
-                return 2
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # A signal can shut the context down while the executor builds its wait set; rclpy
-        # then raises RCLError instead of ExternalShutdownException.
-        if rclpy.ok():
-            raise
-    except ValueError as error:
-        print(f'arm_sim_node: {error}')
-        return 2
-    finally:
-        if node is not None:
-            node._stop_thread()
-        executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node('arm_sim_node', ArmSimNode, argv, start=autostart_lifecycle,
+                    stop=lambda node: node._stop_thread())
 
 
 if __name__ == '__main__':

@@ -51,7 +51,6 @@ next activation. With ``autostart`` (default) the node configures and activates 
 from dataclasses import dataclass
 import itertools
 import queue
-import signal
 import threading
 import time
 import traceback
@@ -59,9 +58,6 @@ import traceback
 from mtc_planner_msgs.msg import IlcIteration, PlanRequest, RolloutStatus
 from mtc_planner_msgs.srv import ComputePlan, ResetArm
 import numpy as np
-import rclpy
-from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
@@ -79,6 +75,7 @@ from mtc_planner.ros.params import (
     install_validation,
     values,
 )
+from mtc_planner.ros.runner import autostart_lifecycle, run_node
 
 __all__ = [
     'IlcConfig', 'IlcNode', 'PARAMETERS', 'INITIAL_COMMANDS', 'MEASUREMENTS',
@@ -1062,36 +1059,8 @@ def main(argv=None):
         0 on a clean stop, 2 on invalid parameters or a failed start-up transition.
 
     """
-    # A shell starts background jobs with SIGINT ignored, and rclpy keeps it so; a node
-    # must still stop on SIGINT.
-    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-    rclpy.init(args=argv)
-    node = None
-    executor = SingleThreadedExecutor()
-    try:
-        node = IlcNode()
-        executor.add_node(node)
-        if node.config.autostart:
-            if node.trigger_configure() != TransitionCallbackReturn.SUCCESS or \
-                    node.trigger_activate() != TransitionCallbackReturn.SUCCESS:
-                print('ilc_node: start-up transition failed')
-                return 2
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, InvalidParameterValueException) as error:
-        # A start-up value out of its declared range, or a bad combination of values.
-        print(f'ilc_node: {error}')
-        return 2
-    finally:
-        if node is not None:
-            node.stop()
-        executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node('ilc_node', IlcNode, argv, start=autostart_lifecycle,
+                    stop=lambda node: node.stop())
 
 
 if __name__ == '__main__':

@@ -41,7 +41,6 @@ so the node is on the graph only once no request will pay for compilation.
 from dataclasses import dataclass
 import itertools
 import queue
-import signal
 import threading
 import time
 import traceback
@@ -52,10 +51,9 @@ from mtc_planner_msgs.action import PlanMovement
 from mtc_planner_msgs.msg import PlanRequest, PlanResult
 from mtc_planner_msgs.srv import ComputePlan, ResetArm
 import numpy as np
-import rclpy
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -84,6 +82,7 @@ from mtc_planner.ros.params import (
     install_validation,
     values,
 )
+from mtc_planner.ros.runner import run_node
 
 __all__ = ['PlannerConfig', 'PlannerNode', 'PARAMETERS', 'config_from_values', 'main']
 
@@ -498,35 +497,9 @@ def main(argv=None):
         0 on a clean stop, 2 on invalid parameters.
 
     """
-    # A shell starts background jobs with SIGINT ignored, and rclpy keeps it so; a node
-    # must still stop on SIGINT.
-    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-    rclpy.init(args=argv)
-    node = None
-    executor = MultiThreadedExecutor(num_threads=4)
-    try:
-        node = PlannerNode()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # A signal can shut the context down while the executor builds its wait set; rclpy
-        # then raises RCLError instead of ExternalShutdownException.
-        if rclpy.ok():
-            raise
-    except ValueError as error:
-        print(f'planner_node: {error}')
-        return 2
-    finally:
-        if node is not None:
-            node.close()
-        executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node('planner_node', PlannerNode, argv,
+                    executor=lambda: MultiThreadedExecutor(num_threads=4),
+                    stop=lambda node: node.close())
 
 
 if __name__ == '__main__':

@@ -35,8 +35,6 @@ from rcl_interfaces.msg import (
     IntegerRange,
     ParameterDescriptor,
 )
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -45,6 +43,7 @@ from std_srvs.srv import SetBool, Trigger
 from mtc_planner.bag.schema import InterfaceNotFoundError, type_hash
 from mtc_planner.bag.writer import BagWriter, DEFAULT_CHUNK_SIZE
 from mtc_planner.ros.bag_io import message_class, profile_from_qos, request_qos
+from mtc_planner.ros.runner import run_node
 
 __all__ = ['Recorder', 'RecorderConfig', 'main']
 
@@ -447,26 +446,7 @@ def main(argv=None):
         0 on a clean stop, 2 on invalid parameters.
 
     """
-    rclpy.init(args=argv)
-    node = None
-    try:
-        node = Recorder()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as error:
-        print(f'recorder_node: {error}')
-        return 2
-    except Exception:  # noqa: B902 - only a shutdown during a ROS call is a clean stop
-        if rclpy.ok():
-            raise
-        # SIGINT/SIGTERM shut the context down while a ROS call ran (e.g. during start-up).
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node('recorder_node', Recorder, argv, stop=lambda node: node.close())
 
 
 if __name__ == '__main__':

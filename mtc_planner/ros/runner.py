@@ -1,0 +1,107 @@
+# Copyright 2026 mtc_planner developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The process life of every node of this package: start, spin, stop cleanly, exit with a code.
+
+Each node's ``main`` is one call to :func:`run_node`, so the four nodes stop the same way on
+SIGINT and SIGTERM, report bad start-up parameters the same way, and never leave a traceback
+for what is only a shutdown arriving in the middle of a ROS call.
+"""
+
+import signal
+import sys
+
+import rclpy
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.lifecycle import TransitionCallbackReturn
+
+__all__ = ['EXIT_OK', 'EXIT_BAD_PARAMETERS', 'run_node', 'autostart_lifecycle']
+
+#: Exit code of a clean stop (SIGINT, SIGTERM, or the context shut down).
+EXIT_OK = 0
+#: Exit code when the node cannot start: a parameter out of range, a bad combination of
+#: values, or a lifecycle start-up transition that failed.
+EXIT_BAD_PARAMETERS = 2
+
+
+def autostart_lifecycle(node):
+    """
+    Configure and activate a lifecycle node whose ``config.autostart`` asks for it.
+
+    Parameters
+    ----------
+    node : rclpy.lifecycle.LifecycleNode
+        A node with a ``config`` attribute holding ``autostart``.
+
+    Returns
+    -------
+    bool
+        False when a transition failed.
+
+    """
+    if not node.config.autostart:
+        return True
+    return (node.trigger_configure() == TransitionCallbackReturn.SUCCESS and
+            node.trigger_activate() == TransitionCallbackReturn.SUCCESS)
+
+
+def run_node(name, make_node, argv=None, *, executor=None, start=None, stop=None):
+    """
+    Run a node until SIGINT or SIGTERM and return the process's exit code.
+
+    Parameters
+    ----------
+    name : str
+        Executable name, for messages.
+    make_node : callable
+        ``make_node() -> Node``, called once rclpy is initialised.
+    argv : list of str, optional
+        Command line (ROS arguments included); default ``sys.argv``.
+    executor : callable, optional
+        ``executor() -> Executor``; a ``SingleThreadedExecutor`` by default.
+    start : callable, optional
+        ``start(node) -> bool`` run before spinning (e.g. :func:`autostart_lifecycle`);
+        False ends the process with :data:`EXIT_BAD_PARAMETERS`.
+    stop : callable, optional
+        ``stop(node)`` run before the executor shuts down: join worker threads, finish files.
+
+    Returns
+    -------
+    int
+        :data:`EXIT_OK` or :data:`EXIT_BAD_PARAMETERS`.
+
+    """
+    # A shell starts background jobs with SIGINT ignored, and rclpy keeps it so; a node
+    # must still stop on SIGINT.
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    rclpy.init(args=argv)
+    node = None
+    spinner = executor() if executor is not None else SingleThreadedExecutor()
+    try:
+        node = make_node()
+        spinner.add_node(node)
+        if start is not None and not start(node):
+            print(f'{name}: start-up transition failed', file=sys.stderr)
+            return EXIT_BAD_PARAMETERS
+        spinner.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, InvalidParameterValueException) as error:
+        print(f'{name}: {error}', file=sys.stderr)
+        return EXIT_BAD_PARAMETERS
+    except Exception:  # noqa: B902 - only a shutdown during a ROS call is a clean stop
+        # A signal can shut the context down while a ROS call runs (start-up, the executor
+        # building its wait set); rclpy then raises RCLError rather than
+        # ExternalShutdownException.
+        if rclpy.ok():
+            raise
+    finally:
+        if node is not None and stop is not None:
+            stop(node)
+        spinner.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return EXIT_OK
