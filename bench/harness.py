@@ -187,7 +187,9 @@ def source() -> dict:
                                 check=True).stdout
     except (OSError, subprocess.CalledProcessError):
         return {'commit': None, 'dirty': None, 'exported': False}
-    changed = sorted(line[3:] for line in status.splitlines() if line.strip())
+    # The benchmark's own outputs do not count as changes to the code measured.
+    changed = sorted(line[3:] for line in status.splitlines() if line.strip()
+                     and line[3:] not in ('README.md', 'bench/results.json'))
     return {'commit': commit, 'dirty': bool(changed), 'changed_files': changed,
             'exported': False}
 
