@@ -29,6 +29,7 @@ Usage: ``python bench/run_all.py --out bench/results.json [--quick]``.
 
 import argparse
 import json
+import math
 import os
 from pathlib import Path
 import subprocess
@@ -92,6 +93,17 @@ def _sections(quick: bool):
             ('learning', learning)]
 
 
+def _finite(value):
+    """Return ``value`` with non-finite floats replaced by None (strict JSON)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
+
+
 def _raise_priority() -> str:
     """
     Lower this process's nice value by 10 where allowed; return what was done.
@@ -136,7 +148,7 @@ def main(argv=None) -> int:
         print(f'bench: {name} done in {res["section_wall_s"][name]:.1f} s', flush=True)
     res['targets'] = verdicts.evaluate(res)
     res['wall_s'] = time.perf_counter() - t_start
-    Path(args.out).write_text(json.dumps(res, indent=1, allow_nan=True) + '\n')
+    Path(args.out).write_text(json.dumps(_finite(res), indent=1, allow_nan=False) + '\n')
     for row in res['targets']:
         mark = {True: 'met', False: 'MISSED', None: 'n/a'}[row['met']]
         value = 'n/a' if row['measured'] is None else f"{row['measured']:.4g} {row['unit']}"
