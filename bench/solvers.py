@@ -43,7 +43,8 @@ from bench.harness import (bench_problem, BENCH_MOVEMENTS, hand_path_difference_
                            profile_top, summary, sweep_problem, three_link_problem,
                            via_problem)
 
-__all__ = ['reference', 'check_solution', 'project_rows', 'baseline_rows', 'scaling',
+__all__ = ['reference', 'check_solution', 'project_rows', 'breakdown', 'baseline_rows',
+           'scaling',
            'CT_RTOL', 'BC_ATOL', 'ACCURACY_MM', 'main']
 
 # C_T of a method must agree with the reference's to this relative tolerance (issue 4: the
@@ -166,8 +167,42 @@ def project_rows(keys, repeats: int, budget_s: float, profile: bool = True) -> l
                                              warmup=0)
                 if profile and method == 'msn':
                     row['profile'] = profile_top(solve, calls=min(repeats, 20))
+                    row['breakdown'] = breakdown(problem, repeats)
             rows.append(row)
     return rows
+
+
+def breakdown(problem: MovementProblem, repeats: int = 50) -> dict:
+    """
+    Return where a default solve's time goes, from the solver's public pieces (medians, ms).
+
+    ``solver_construction`` (option checks, kernels: ``solver_for``), ``minimum_jerk_guess``
+    (the minimum-jerk reference of the initial guess, ``reference_trajectory``),
+    ``sampling`` (the result at the output period from the solution's nodes,
+    ``TorqueChangeResult.from_nodes``), ``total`` (``plan_min_torque_change``) and
+    ``newton_and_rest`` (total less the three: costate guess, mesh, Newton iterations,
+    final nodes).
+    """
+    from mtc_planner.core.initial_guess import reference_trajectory
+    from mtc_planner.core.result import TorqueChangeResult
+
+    res = _quiet(lambda: plan_min_torque_change(problem))()
+
+    def sample():
+        return TorqueChangeResult.from_nodes(problem, res.nodes, method=res.method,
+                                             status=res.status, message=res.message,
+                                             nit=res.nit, nfev=res.nfev, solve_time=0.0,
+                                             history=res.history, backend=res.backend)
+
+    parts = {'solver_construction': lambda: solver_for(problem),
+             'minimum_jerk_guess': lambda: reference_trajectory(problem),
+             'sampling': sample,
+             'total': _quiet(lambda: plan_min_torque_change(problem))}
+    out = {name: measure(fn, repeats=repeats, budget_s=1.0)[0]['median_ms']
+           for name, fn in parts.items()}
+    out['newton_and_rest'] = out['total'] - (out['solver_construction']
+                                             + out['minimum_jerk_guess'] + out['sampling'])
+    return out
 
 
 def _casadi_rows(key, problem, ref, repeats, budget_s):
@@ -242,7 +277,7 @@ def _scaling_row(axis, value, problem, repeats, budget_s, with_casadi):
         row['casadi'] = {'same_problem': check['same_problem'],
                          'path_diff_mm': check['path_diff_mm']}
         if check['same_problem']:
-            times = [hs.solve().solve_time for _ in range(3)]
+            times = [hs.solve().solve_time for _ in range(max(3, min(repeats, 10)))]
             row['casadi']['time'] = summary(times)
     return row
 

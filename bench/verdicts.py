@@ -54,6 +54,13 @@ def _solver_limit(row) -> str:
     if not row.get('same_problem'):
         return f"did not solve the problem (converged {row.get('converged')})"
     text = f"{row['nit']} Newton iterations, {row['samples']} output samples"
+    parts = row.get('breakdown')
+    if parts:
+        text += (f"; of {parts['total']:.2f} ms: minimum-jerk guess "
+                 f"{parts['minimum_jerk_guess']:.2f}, sampling at 1 ms "
+                 f"{parts['sampling']:.2f}, solver construction "
+                 f"{parts['solver_construction']:.2f}, costate guess + Newton + nodes "
+                 f"{parts['newton_and_rest']:.2f}")
     build = row.get('problem_build')
     if build:
         text += f"; building the MovementProblem adds {build['median_ms']:.2f} ms"

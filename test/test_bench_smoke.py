@@ -90,6 +90,15 @@ def test_project_rows_check_before_timing():
     assert methods['shooting']['same_problem']
 
 
+def test_breakdown_parts_add_up(free):
+    parts = solvers.breakdown(free[0], repeats=2)
+    assert parts['total'] > 0 and all(parts[k] >= 0 for k in
+                                      ('solver_construction', 'minimum_jerk_guess', 'sampling'))
+    assert parts['newton_and_rest'] == pytest.approx(
+        parts['total'] - parts['solver_construction'] - parts['minimum_jerk_guess']
+        - parts['sampling'])
+
+
 def test_scaling_axes_include_three_links():
     problem = harness.three_link_problem(3)
     assert problem.n == 3
