@@ -246,8 +246,13 @@ def test_action_reports_feedback_and_its_result(system):
 def test_action_cancelled_while_queued(system):
     client = _action_client(system)
     # Requests ahead of the goal keep it queued long enough for the cancel to arrive first.
-    ahead = [request(f'ahead-{k}', model='min-torque-change', duration=1.0) for k in range(30)]
+    # The solver takes about a millisecond: 200 two-second movements (2001 samples each to
+    # build and publish) keep the queue busy for well over the cancel's round trip.
+    ahead = [request(f'ahead-{k}', model='min-torque-change', duration=2.0)
+             for k in range(200)]
     system.send(*ahead)
+    # Once the first is answered the others are in the planner's queue, ahead of the goal.
+    system.graph.spin_until(lambda: 'ahead-0' in system.results, 'the first request ahead')
     goal_future = client.send_goal_async(
         PlanMovement.Goal(request=request('to-cancel', model='min-torque-change')))
     handle = system.graph.spin_until(lambda: goal_future.done() and goal_future.result(),
@@ -292,7 +297,10 @@ def test_goal_topic_plans_from_the_current_posture_and_runs_on_the_simulator(sys
 
     status = system.graph.spin_until(posted_and_done, 'the goal to be played', TIMEOUT)
     assert status.status == RolloutStatus.STATUS_DONE, status.message
-    outcome = system.results[status.rollout_id]
+    # Topics are not ordered with each other: the rollout can end before its plan_result
+    # has reached this process.
+    outcome = system.graph.spin_until(lambda: system.results.get(status.rollout_id),
+                                      'the goal\'s plan_result')
     assert outcome.ok and outcome.model == 'min-torque-change'
     assert outcome.t[-1] == pytest.approx(0.5)  # the planner's default duration
     assert status.samples == outcome.t.size
