@@ -33,8 +33,8 @@ import subprocess
 import sys
 import time
 
-__all__ = ['DEFAULT_TIMEOUT', 'Graph', 'ProcessGroup', 'RosProcess', 'real_time_priority',
-           'ros_arguments']
+__all__ = ['DEFAULT_TIMEOUT', 'Graph', 'ProcessGroup', 'RosHarness', 'RosProcess',
+           'real_time_priority', 'ros_arguments']
 
 #: Seconds a wait gives up after (process start, discovery and first message included).
 DEFAULT_TIMEOUT = 30.0
@@ -434,3 +434,47 @@ class Graph:
                                    f'a matching message on {topic}', timeout)
         finally:
             self.node.destroy_subscription(subscription)
+
+
+class RosHarness:
+    """
+    A test's node processes and a node of the test process, on a Context of its own.
+
+    Subclasses add the subscriptions and helpers of their test module; :meth:`close` stops
+    the processes and shuts the context down.
+
+    Parameters
+    ----------
+    root : pathlib.Path
+        Folder for the processes' logs.
+    node_name : str
+        Name of the test process's node.
+    namespace : str, optional
+        Its namespace.
+
+    """
+
+    def __init__(self, root, node_name, namespace=None):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+
+        from mtc_planner.ros.dds_env import local_ros_env
+
+        self.group = ProcessGroup(root, local_ros_env())
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(node_name, namespace=namespace or None,
+                                      context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.graph = Graph(self.node, self.executor, self.group.processes)
+
+    def close(self):
+        """Stop every process, then the node, executor and context."""
+        import rclpy
+
+        self.group.stop_all()
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)

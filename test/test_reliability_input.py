@@ -20,9 +20,6 @@ from hypothesis import HealthCheck, Phase, given, settings, strategies as st
 from mtc_planner_msgs.msg import PlanResult
 import numpy as np
 import pytest
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from trajectory_msgs.msg import JointTrajectory
 
@@ -30,9 +27,8 @@ from mtc_planner.core.arm import Arm
 from mtc_planner.core.planner import plan
 from mtc_planner.core.problem import MovementProblem
 from mtc_planner.ros import convert
-from mtc_planner.ros.dds_env import local_ros_env
 from reliability import arm_fields, check_outcome, request, requests
-from rosutil import Graph, ProcessGroup
+from rosutil import RosHarness
 
 NAN, INF = math.nan, math.inf
 INVALID, UNREACHABLE = PlanResult.STATUS_INVALID_REQUEST, PlanResult.STATUS_UNREACHABLE
@@ -197,17 +193,11 @@ def test_random_torque_change_requests_through_the_planning_function(msg):
 
 
 # ============================================================================ the node
-class Planner:
+class Planner(RosHarness):
     """A planner process and a node of the test process sending it requests."""
 
     def __init__(self, root):
-        self.group = ProcessGroup(root, local_ros_env())
-        self.context = Context()
-        rclpy.init(context=self.context)
-        self.node = rclpy.create_node('reliability_input', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.graph = Graph(self.node, self.executor, self.group.processes)
+        super().__init__(root, 'reliability_input')
         self.results = {}
         self.bad_published = []
         self.node.create_subscription(PlanResult, 'plan_result', self._on_result, RELIABLE,
@@ -244,12 +234,6 @@ class Planner:
         self.graph.spin_until(lambda: all(i in self.results for i in ids),
                               f'answers to {len(ids)} requests', timeout)
         return [self.results[i] for i in ids]
-
-    def close(self):
-        self.group.stop_all()
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
 
 
 @pytest.fixture(scope='module')

@@ -18,10 +18,7 @@ from mtc_planner_msgs.msg import RolloutStatus
 from mtc_planner_msgs.srv import ResetArm
 import numpy as np
 import pytest
-import rclpy
 from rcl_interfaces.srv import SetParameters
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -33,8 +30,7 @@ from mtc_planner.core.forces import Spring
 from mtc_planner.core.planner import plan
 from mtc_planner.core.problem import MovementProblem
 from mtc_planner.ros import convert
-from mtc_planner.ros.dds_env import local_ros_env
-from rosutil import Graph, ProcessGroup
+from rosutil import RosHarness
 
 pytestmark = pytest.mark.ros
 
@@ -46,18 +42,11 @@ SPRING = (70.0, (-0.034, 0.253))
 GRAVITY = (0.0, 2.0)
 
 
-class Sim:
+class Sim(RosHarness):
     """One simulator process and a node of the test process talking to it."""
 
     def __init__(self, root, name, namespace='', **parameters):
-        self.group = ProcessGroup(root, local_ros_env())
-        self.context = Context()
-        rclpy.init(context=self.context)
-        self.node = rclpy.create_node(f'{name}_test', namespace=namespace or None,
-                                      context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.graph = Graph(self.node, self.executor, self.group.processes)
+        super().__init__(root, f'{name}_test', namespace)
         args = ['--ros-args', '-r', f'__ns:={namespace}'] if namespace else []
         self.proc = self.group.start(self.group.module('mtc_planner.ros.arm_sim', *args,
                                                        node_name=name, **parameters),
@@ -110,12 +99,6 @@ class Sim:
         for data in self.states[len(self._decoded):]:
             self._decoded.append(deserialize_message(data, JointState))
         return [m for m in self._decoded if m.header.frame_id == rollout_id]
-
-    def close(self):
-        self.group.stop_all()
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
 
 
 @pytest.fixture(scope='module')

@@ -24,10 +24,7 @@ from mtc_planner_msgs.msg import IlcIteration, PlanRequest
 from mtc_planner_msgs.srv import ComputePlan
 import numpy as np
 import pytest
-import rclpy
 from rcl_interfaces.srv import SetParameters
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from trajectory_msgs.msg import JointTrajectory
@@ -36,8 +33,7 @@ from mtc_planner.core.arm import Arm
 from mtc_planner.core.ilc import torque_change_cost
 from mtc_planner.core.targets import MOVEMENTS
 from mtc_planner.ros import convert
-from mtc_planner.ros.dds_env import local_ros_env
-from rosutil import Graph, ProcessGroup
+from rosutil import RosHarness
 
 pytestmark = pytest.mark.ros
 
@@ -61,17 +57,11 @@ def goal_request(goal_id, movement=MOVEMENT, **fields):
     return request
 
 
-class System:
+class System(RosHarness):
     """The module's processes and a node of the test process listening to them."""
 
     def __init__(self, root):
-        self.group = ProcessGroup(root, local_ros_env())
-        self.context = Context()
-        rclpy.init(context=self.context)
-        self.node = rclpy.create_node('ilc_test', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.graph = Graph(self.node, self.executor, self.group.processes)
+        super().__init__(root, 'ilc_test')
         self.iterations = {}
         self.learned = {}
         self.goals = {}
@@ -152,12 +142,6 @@ class System:
         """Deactivate, clean up, configure and activate a lifecycle node."""
         self.transition(node, Transition.TRANSITION_DEACTIVATE, Transition.TRANSITION_CLEANUP,
                         Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ACTIVATE)
-
-    def close(self):
-        self.group.stop_all()
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
 
 
 @pytest.fixture(scope='module')

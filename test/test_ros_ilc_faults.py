@@ -21,9 +21,6 @@ from mtc_planner_msgs.msg import IlcIteration, PlanRequest
 from mtc_planner_msgs.srv import ResetArm
 import pytest
 from rcl_interfaces.srv import SetParameters
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from trajectory_msgs.msg import JointTrajectory
@@ -31,7 +28,7 @@ from trajectory_msgs.msg import JointTrajectory
 from mtc_planner.core.targets import MOVEMENTS
 from mtc_planner.ros import convert
 from mtc_planner.ros.dds_env import local_ros_env
-from rosutil import Graph, ProcessGroup
+from rosutil import ProcessGroup, RosHarness
 
 pytestmark = pytest.mark.ros
 
@@ -57,17 +54,11 @@ def goal_request(goal_id):
     return request
 
 
-class Faults:
+class Faults(RosHarness):
     """The simulator and controller processes and a node of the test process."""
 
     def __init__(self, root):
-        self.group = ProcessGroup(root, local_ros_env())
-        self.context = Context()
-        rclpy.init(context=self.context)
-        self.node = rclpy.create_node('ilc_fault_test', namespace=NS, context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.graph = Graph(self.node, self.executor, self.group.processes)
+        super().__init__(root, 'ilc_fault_test', NS)
         self.reports = {}
         self.arrivals = {}
         self.learned = {}
@@ -121,12 +112,6 @@ class Faults:
         response = self.graph.call(ChangeState, 'ilc/change_state', ChangeState.Request(
             transition=Transition(id=transition)), timeout=TIMEOUT)
         assert response.success
-
-    def close(self):
-        self.group.stop_all()
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
 
 
 @pytest.fixture(scope='module')

@@ -23,19 +23,15 @@ from mtc_planner_msgs.msg import PlanRequest, PlanResult, RolloutStatus
 from mtc_planner_msgs.srv import ComputePlan
 import numpy as np
 import pytest
-import rclpy
 from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.action import ActionClient
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from trajectory_msgs.msg import JointTrajectory
 
 from mtc_planner.core.arm import Arm
 from mtc_planner.ros import convert
-from mtc_planner.ros.dds_env import local_ros_env
-from rosutil import Graph, ProcessGroup
+from rosutil import Graph, ProcessGroup, RosHarness
 
 pytestmark = pytest.mark.ros
 
@@ -46,17 +42,11 @@ TIMEOUT = 60.0
 START_TIMEOUT = 300.0
 
 
-class System:
+class System(RosHarness):
     """The module's planner and simulator processes and a node of the test process."""
 
     def __init__(self, root):
-        self.group = ProcessGroup(root, local_ros_env())
-        self.context = Context()
-        rclpy.init(context=self.context)
-        self.node = rclpy.create_node('planner_test', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.graph = Graph(self.node, self.executor, self.group.processes)
+        super().__init__(root, 'planner_test')
         self.results = {}
         self.order = []
         self.node.create_subscription(PlanResult, 'plan_result', self._on_result, RELIABLE,
@@ -88,12 +78,6 @@ class System:
         self.graph.spin_until(lambda: all(i in self.results for i in ids),
                               f'answers to {len(ids)} requests', timeout)
         return [self.results[i] for i in ids]
-
-    def close(self):
-        self.group.stop_all()
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
 
 
 @pytest.fixture(scope='module')
