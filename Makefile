@@ -27,6 +27,11 @@ setup: $(VENV)/.stamp-pkg
 
 $(VENV)/.stamp-deps: requirements.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	# The pip a new venv brings (23.x) installs an editable package's console scripts by
+	# `setup.py develop`, which obeys setup.cfg and puts them in lib/mtc_planner (where
+	# `ros2 run` looks) instead of the venv's bin/: install the pinned pip first.
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check \
+		"$$(grep -E '^pip==' requirements.txt)"
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.txt
 	# colcon must not crawl the ROS packages the wheels put under .venv/share
 	touch $(VENV)/COLCON_IGNORE

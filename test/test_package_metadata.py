@@ -8,6 +8,7 @@ from importlib import metadata
 import os
 from pathlib import Path
 import runpy
+import sys
 import xml.etree.ElementTree as ET
 
 import pytest
@@ -109,3 +110,12 @@ def test_data_files_exist(setup_kwargs):
     for _, files in setup_kwargs['data_files']:
         for f in files:
             assert (ROOT / f).is_file(), f
+
+
+def test_every_console_script_is_on_the_venv_path(setup_kwargs):
+    """`make setup` puts the scripts in the interpreter's bin/, as the README promises."""
+    bindir = Path(sys.executable).parent
+    missing = [spec.split('=')[0].strip()
+               for spec in setup_kwargs['entry_points']['console_scripts']
+               if not (bindir / spec.split('=')[0].strip()).is_file()]
+    assert not missing, f'not in {bindir}: {missing}'
