@@ -102,6 +102,10 @@ class ArmParams:
         for name, arr in arrays.items():
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
+        # Value semantics at the cost of one bytes comparison (kernel caches look arms up by
+        # value on every request); adding 0.0 makes -0.0 and 0.0 one key.
+        object.__setattr__(self, '_key', b''.join((arrays[f] + 0.0).tobytes()
+                                                  for f in _PARAM_FIELDS))
 
     @classmethod
     def uno1989(cls) -> 'ArmParams':
@@ -174,11 +178,11 @@ class ArmParams:
         """Compare by value."""
         if not isinstance(other, ArmParams):
             return NotImplemented
-        return all(np.array_equal(getattr(self, f), getattr(other, f)) for f in _PARAM_FIELDS)
+        return self._key == other._key
 
     def __hash__(self):
         """Hash by value."""
-        return hash(tuple(tuple(getattr(self, f)) for f in _PARAM_FIELDS))
+        return hash(self._key)
 
     def __repr__(self):
         """Show the parameters as lists."""

@@ -258,15 +258,17 @@ class Environment:
         if hf is not None and not isinstance(hf, HandForce):
             raise ValueError('hand_force must provide force(p, v, t), jacobians(p, v, t) and '
                              f'potential(p); got {type(hf).__name__}')
+        # Compared on every request by the kernel caches: a plain tuple compares fast.
+        object.__setattr__(self, '_key', (float(self.gravity[0]) + 0.0,
+                                          float(self.gravity[1]) + 0.0,
+                                          float(self.payload_mass), self.hand_force))
 
     def __eq__(self, other):
         """Compare by value (gravity is an array)."""
         if not isinstance(other, Environment):
             return NotImplemented
-        return (np.array_equal(self.gravity, other.gravity)
-                and self.payload_mass == other.payload_mass
-                and self.hand_force == other.hand_force)
+        return self._key == other._key
 
     def __hash__(self):
         """Hash by value."""
-        return hash((tuple(self.gravity), self.payload_mass, self.hand_force))
+        return hash(self._key)

@@ -787,6 +787,41 @@ if numba is not None:
                 jac[i, j] = (fp[i] - fm[i]) / (2.0 * step)
 
     @_njit
+    def _flow_derivatives_nb(y, e, n, prm, has_force, dy, ddy):
+        # Kernels.flow_derivatives row by row.
+        m = y.shape[1]
+        ws = np.empty(13 * n + 3 * n * n)
+        yp = np.empty(m)
+        ym = np.empty(m)
+        fp = np.empty(m)
+        fm = np.empty(m)
+        row = np.empty(m)
+        for r in range(y.shape[0]):
+            for i in range(m):
+                row[i] = y[r, i]
+            _rhs_any(row, fp, 0, n, prm, has_force, ws)
+            for i in range(m):
+                dy[r, i] = fp[i]
+                yp[i] = row[i] + e * fp[i]
+                ym[i] = row[i] - e * fp[i]
+            _rhs_any(yp, fp, 0, n, prm, has_force, ws)
+            _rhs_any(ym, fm, 0, n, prm, has_force, ws)
+            for i in range(m):
+                ddy[r, i] = (fp[i] - fm[i]) / (2.0 * e)
+
+    @_njit
+    def _fastest_rate_nb(states, n, prm, has_force, step):
+        # Kernels.fastest_rate in one call (a LAPACK call per state, no Python per state);
+        # complex input because numba's real eigvals refuses complex eigenvalues.
+        jac = np.empty((2 * n, 2 * n))
+        rate = 0.0
+        for k in range(states.shape[0]):
+            _state_jacobian_nb(states[k], n, prm, has_force, step, jac)
+            for ev in np.linalg.eigvals(jac.astype(np.complex128)):
+                rate = max(rate, abs(ev))
+        return rate
+
+    @_njit
     def _sample_nb(node_t, y, dy, ddy, ts, w4, w3, n, prm, has_force, q, qd, qdd, z, zd, psi,
                    hand, hand_vel, hand_acc, cost_j):
         # Septic Hermite of theta and z, quintic of psi, accelerations by forward dynamics,
@@ -942,6 +977,28 @@ class Kernels:
         _rhs_batch_nb(y, out, self.model.n, self.model.packed, self.model.has_force)
         return out
 
+    def flow_derivatives(self, t, y, step: float):
+        """
+        Return dY/dt and d^2Y/dt^2 along the flow at states ``y`` (B, 6n + 1), times ``t`` (B,).
+
+        The second derivative is a central difference of the field along the flow,
+        [F(Y + e F(Y)) - F(Y - e F(Y))] / 2e with e = ``step``, s.
+        """
+        y = np.ascontiguousarray(y, dtype=float)
+        rows = y.shape[0]
+        self.nrhs += 3 * rows
+        if self.backend == 'numpy':
+            t = np.broadcast_to(np.asarray(t, dtype=float), (rows,))
+            dy = rhs_numpy(self.model, t, y)
+            both = rhs_numpy(self.model, np.concatenate([t + step, t - step]),
+                             np.concatenate([y + step * dy, y - step * dy]))
+            return dy, (both[:rows] - both[rows:]) / (2.0 * step)
+        dy = np.empty_like(y)
+        ddy = np.empty_like(y)
+        _flow_derivatives_nb(y, float(step), self.model.n, self.model.packed,
+                             self.model.has_force, dy, ddy)
+        return dy, ddy
+
     def fastest_rate(self, states, step: float) -> float:
         """
         Return the largest |eigenvalue| of :meth:`state_jacobian` over ``states``, 1/s.
@@ -955,6 +1012,9 @@ class Kernels:
 
         """
         states = np.ascontiguousarray(states, dtype=float)
+        if self.backend == 'numba':
+            return float(_fastest_rate_nb(states, self.model.n, self.model.packed,
+                                          self.model.has_force, float(step)))
         jac = np.stack([self.state_jacobian(x, step) for x in states])
         return float(np.max(np.abs(np.linalg.eigvals(jac))))
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from mtc_planner.core import hamiltonian
 
-__all__ = ['AVAILABLE', 'solve_compiled']
+__all__ = ['AVAILABLE', 'nodes_compiled', 'solve_compiled']
 
 AVAILABLE = hamiltonian.numba is not None
 
@@ -580,6 +580,80 @@ if AVAILABLE:
         y_end_out[:, :] = r_end
         return status, nit, nrhs
 
+    @_njit
+    def _nodes_nb(w, n, P, K, seg_phase, seg_steps, seg_first, phase_steps, x0, duration, ta,
+                  tb, prm, has_force, node_seg, node_step, phase_end, flow_step, t_out, y_out,
+                  dy_out, ddy_out):
+        # MultipleShooting._nodes: every step's state at w, the cost summed over the
+        # segments, the via times and t_f exact, then the flow derivatives.
+        m = 6 * n
+        nn = m + 1
+        bounds = np.empty(P + 2)
+        bounds[0] = 0.0
+        for v in range(P):
+            bounds[v + 1] = w[3 * n + m * (K - 1) + 3 * v + 2]
+        bounds[P + 1] = duration
+        h = np.empty(K)
+        t0 = np.empty(K)
+        starts = np.zeros((K, nn))
+        for k in range(K):
+            p = seg_phase[k]
+            h[k] = (bounds[p + 1] - bounds[p]) / phase_steps[p]
+            t0[k] = bounds[p] + seg_first[k] * h[k]
+        for i in range(3 * n):
+            starts[0, i] = x0[i]
+            starts[0, 3 * n + i] = w[i]
+        for k in range(1, K):
+            for i in range(m):
+                starts[k, i] = w[3 * n + m * (k - 1) + i]
+        kmax = 0
+        for k in range(K):
+            kmax = max(kmax, seg_steps[k])
+        traj = np.empty((K, kmax + 1, nn))
+        y_end = np.empty((K, nn))
+        _integrate(starts, h, seg_steps, ta, tb, y_end, traj, True, n, prm, has_force)
+        before = np.zeros(K)
+        for k in range(1, K):
+            before[k] = before[k - 1] + traj[k - 1, seg_steps[k - 1], m]
+        for r in range(node_seg.size):
+            k = node_seg[r]
+            j = node_step[r]
+            t_out[r] = t0[k] + h[k] * j
+            for i in range(nn):
+                y_out[r, i] = traj[k, j, i]
+            y_out[r, m] += before[k]
+        for p in range(P + 1):
+            t_out[phase_end[p]] = bounds[p + 1]
+        hamiltonian._flow_derivatives_nb(y_out, flow_step, n, prm, has_force, dy_out, ddy_out)
+
+
+def nodes_compiled(solver, w, flow_step: float):
+    """
+    Return the node arrays of :meth:`MultipleShooting._nodes` at ``w`` in one compiled call.
+
+    ``flow_step`` (s) is the step of the second-derivative difference
+    (:meth:`~mtc_planner.core.result.NodeTrajectory.flow_step`).
+
+    Returns
+    -------
+    t : ndarray, shape (M,)
+        Node times, s.
+    y, dy, ddy : ndarray, shape (M, 6n + 1)
+        Augmented states and their first and second time derivatives.
+
+    """
+    lay, prob = solver.layout, solver.problem
+    model = solver.kernels.model
+    n = prob.n
+    seg, step, ends = lay.node_segment, lay.node_step, lay.phase_end_nodes
+    t = np.empty(seg.size)
+    y, dy, ddy = (np.empty((seg.size, 6 * n + 1)) for _ in range(3))
+    _nodes_nb(w, n, lay.n_via, lay.segments, lay.seg_phase, lay.seg_steps, lay.seg_first,
+              lay.phase_steps, np.ascontiguousarray(prob.x0, dtype=float),
+              float(prob.duration), solver.tableau.a, solver.tableau.b, model.packed,
+              model.has_force, seg, step, ends, float(flow_step), t, y, dy, ddy)
+    return t, y, dy, ddy
+
 
 def solve_compiled(solver, w):
     """
@@ -613,8 +687,7 @@ def solve_compiled(solver, w):
     y_end = np.empty((K, 6 * n + 1))
     via_node = np.array([lay.via_node(v) for v in range(P)], dtype=np.int64)
     status, nit, nrhs = _solve_nb(
-        w, n, P, K, lay.seg_phase.astype(np.int64), lay.seg_steps.astype(np.int64),
-        lay.seg_first.astype(np.int64), lay.phase_steps.astype(np.int64), via_node,
+        w, n, P, K, lay.seg_phase, lay.seg_steps, lay.seg_first, lay.phase_steps, via_node,
         np.ascontiguousarray(prob.x0, dtype=float), np.ascontiguousarray(prob.xf, dtype=float),
         np.ascontiguousarray(prob.via.reshape(-1, 2), dtype=float), float(prob.duration),
         solver.scale, solver.via_scale, solver.unknown_scale, model.length, solver.tableau.a,

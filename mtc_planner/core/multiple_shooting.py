@@ -59,7 +59,7 @@ import numpy as np
 from mtc_planner.core.hamiltonian import idx, Kernels, make_kernels, state_size
 from mtc_planner.core.initial_guess import (costate_along, reference_trajectory,
                                             REFERENCES, SIDES, via_jump_multiplier)
-from mtc_planner.core.msn_compiled import solve_compiled
+from mtc_planner.core.msn_compiled import nodes_compiled, solve_compiled
 from mtc_planner.core.problem import MovementProblem
 from mtc_planner.core.result import NodeTrajectory, Status, TorqueChangeResult
 from mtc_planner.core.tableaus import TABLEAUS
@@ -122,8 +122,10 @@ class Layout:
                 steps.append(k)
                 first.append(start)
                 start += k
-        return cls(n, len(phase_steps) - 1, np.asarray(phase_steps, dtype=int),
-                   np.array(phase), np.array(steps), np.array(first))
+        # int64: the compiled solver takes these arrays as they are.
+        return cls(n, len(phase_steps) - 1, np.asarray(phase_steps, dtype=np.int64),
+                   np.array(phase, dtype=np.int64), np.array(steps, dtype=np.int64),
+                   np.array(first, dtype=np.int64))
 
     @property
     def segments(self) -> int:
@@ -289,17 +291,18 @@ class MultipleShooting:
         # (theta_dot, z, psi_theta, psi_thetadot, psi_z): largest magnitude over the guess;
         # the torques' scale is at least the holding torques.
         group = np.abs(guess[:, :6 * n]).reshape(-1, 6, n).max(axis=(0, 2))
-        group[2] = max(group[2], np.max(np.abs(prob.x0[idx.z(n)])),
-                       np.max(np.abs(prob.xf[idx.z(n)])))
+        ends = np.abs(np.concatenate([prob.x0[idx.z(n)], prob.xf[idx.z(n)]]))
+        group[2] = max(group[2], ends.max())
         group[0] = 1.0
         self.scale = np.repeat(np.maximum(group, 1e-12), n)
         length = float(np.max(prob.arm.effective_params.length))
         self.via_scale = np.array([length, length, self.scale[n] * self.scale[3 * n]])
-        w = np.zeros(lay.size)
+        w = np.empty(lay.size)
         w[lay.psi0()] = guess[0, idx.psi(n)]
-        for k in range(1, lay.segments):
-            row = first_row[lay.seg_phase[k]] + lay.seg_first[k]
-            w[lay.node(k)] = guess[row, idx.state_costate(n)]
+        if lay.segments > 1:
+            rows = first_row[lay.seg_phase[1:]] + lay.seg_first[1:]
+            w[lay.node(1).start:lay.node(lay.segments - 1).stop] = \
+                guess[rows, :6 * n].ravel()
         for v in range(lay.n_via):
             right = guess[first_row[v + 1]]
             left = guess[first_row[v + 1] - 1]
@@ -315,14 +318,16 @@ class MultipleShooting:
         One row per integration step node of every phase (a via time has two rows, the end
         of one phase and the start of the next).
         """
-        times, sides, first = [], [], [0]
-        for p, m in enumerate(self.layout.phase_steps):
-            times.append(np.linspace(bounds[p], bounds[p + 1], m + 1))
-            code = np.full(m + 1, SIDES['central'])
-            code[0], code[-1] = SIDES['forward'], SIDES['backward']
-            sides.append(code)
-            first.append(first[-1] + m + 1)
-        return np.concatenate(times), np.concatenate(sides), np.array(first[:-1])
+        steps = self.layout.phase_steps
+        count = steps + 1
+        first = np.cumsum(count) - count
+        phase = np.repeat(np.arange(steps.size), count)
+        frac = (np.arange(phase.size) - first[phase]) / steps[phase]
+        times = bounds[phase] + (bounds[phase + 1] - bounds[phase]) * frac
+        sides = np.full(phase.size, SIDES['central'])
+        sides[first] = SIDES['forward']
+        sides[first + steps] = SIDES['backward']
+        return times, sides, first
 
     def _rate(self) -> float:
         """
@@ -657,8 +662,12 @@ class MultipleShooting:
     def _nodes(self, w, ev) -> NodeTrajectory:
         """Return every integration step's state at the solution, phase by phase."""
         lay, n = self.layout, self.problem.n
-        starts, t0, h = self._starts(w)
         bounds = self._bounds(w)
+        if self.kernels.backend == 'numba':
+            t, y, dy, ddy = nodes_compiled(self, w, NodeTrajectory.flow_step(bounds[-1]))
+            return NodeTrajectory(t=t, y=y, dy=dy, ddy=ddy, via_times=bounds[1:-1],
+                                  kernels=self.kernels)
+        starts, t0, h = self._starts(w)
         if np.all(lay.seg_steps == 1):
             traj = np.stack([starts, ev['y_end']], axis=1)
         else:

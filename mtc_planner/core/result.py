@@ -132,19 +132,18 @@ class NodeTrajectory:
     via_times: np.ndarray
     kernels: Kernels
 
+    @staticmethod
+    def flow_step(duration: float) -> float:
+        """Return the step of the second-derivative difference for a movement, s."""
+        # About cbrt(machine eps) times the movement time: balances truncation and round-off.
+        return _FLOW_STEP * duration
+
     @classmethod
     def from_phases(cls, kernels: Kernels, phase_t, phase_y, via_times) -> 'NodeTrajectory':
         """Concatenate per-phase nodes and evaluate their derivatives with ``kernels``."""
         t = np.concatenate(phase_t)
         y = np.concatenate(phase_y)
-        m = t.size
-        # About cbrt(machine eps) times the movement time: balances truncation and round-off.
-        e = _FLOW_STEP * (t[-1] - t[0])
-        both = kernels.rhs(np.concatenate([t, t + e, t - e]), np.concatenate([y, y, y]))
-        dy = both[:m]
-        both = kernels.rhs(np.concatenate([t + e, t - e]),
-                           np.concatenate([y + e * dy, y - e * dy]))
-        ddy = (both[:m] - both[m:]) / (2.0 * e)
+        dy, ddy = kernels.flow_derivatives(t, y, cls.flow_step(t[-1] - t[0]))
         return cls(t=t, y=y, dy=dy, ddy=ddy, via_times=np.asarray(via_times, dtype=float),
                    kernels=kernels)
 
