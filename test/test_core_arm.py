@@ -82,6 +82,30 @@ def test_params_roundtrip_and_immutability():
         p.mass = np.ones(2)
 
 
+def test_params_and_environment_compare_by_value():
+    p = ArmParams.uno1989()
+    d = p.to_dict()
+    d['com'] = [-0.0 * x for x in d['com']]
+    zero_com = ArmParams.from_dict(d)
+    d['com'] = [0.0, 0.0]
+    assert zero_com == ArmParams.from_dict(d)            # -0.0 == 0.0, as numbers compare
+    assert hash(zero_com) == hash(ArmParams.from_dict(d))
+    assert zero_com != p
+    other = p.to_dict()
+    other['viscosity'] = [0.08, 0.0800001]
+    assert ArmParams.from_dict(other) != p
+    three = ArmParams(mass=(1.0, 1.0, 1.0), length=(0.3, 0.3, 0.3), com=(0.1, 0.1, 0.1),
+                      inertia=(0.05, 0.05, 0.05), viscosity=(0.1, 0.1, 0.1))
+    assert three != p
+    assert Arm(gravity=(0.0, 9.81)).environment == Arm(gravity=(-0.0, 9.81)).environment
+    assert Arm(gravity=(0.0, 9.81)).environment != Arm(gravity=(0.0, 9.8)).environment
+    assert Arm(payload_mass=0.5).environment != Arm().environment
+    spring = Arm(hand_force=Spring(70.0, (0.1, 0.2))).environment
+    assert spring == Arm(hand_force=Spring(70.0, (0.1, 0.2))).environment
+    assert hash(spring) == hash(Arm(hand_force=Spring(70.0, (0.1, 0.2))).environment)
+    assert spring != Arm(hand_force=Spring(70.0, (0.1, 0.25))).environment
+
+
 def test_with_payload_folds_point_mass():
     p = ArmParams.uno1989().with_payload(0.5)
     np.testing.assert_allclose(p.mass, [0.9, 1.6])

@@ -127,6 +127,38 @@ def test_numba_and_numpy_integrations_agree(name, tableau):
                                    atol=scale)
 
 
+@needs_numba
+@pytest.mark.parametrize('name', ['free', 'gravity_spring_payload', 'three_link'])
+def test_numba_and_numpy_flow_derivatives_agree(name):
+    arm = LINEAR_ARMS[name]()
+    rng = np.random.default_rng(5)
+    y = _random_y(rng, arm.n, 6) * 0.1
+    t = np.linspace(0.0, 0.5, 6)
+    a = make_kernels(arm, 'numba').flow_derivatives(t, y, 3e-6)
+    b = make_kernels(arm, 'numpy').flow_derivatives(t, y, 3e-6)
+    for x, x_ref in zip(a, b):
+        np.testing.assert_allclose(x, x_ref, rtol=1e-7, atol=1e-7 * np.abs(x_ref).max())
+    # The first derivative is the field; the second the field's derivative along the flow,
+    # checked against the field at states stepped along the flow by +-1e-4 s.
+    kern = make_kernels(arm, 'numpy')
+    np.testing.assert_allclose(a[0], kern.rhs(t, y), rtol=1e-12, atol=1e-12)
+    second = (kern.rhs(t, y + 1e-4 * a[0]) - kern.rhs(t, y - 1e-4 * a[0])) / 2e-4
+    np.testing.assert_allclose(a[1], second, rtol=1e-4, atol=1e-6 * np.abs(second).max())
+
+
+@needs_numba
+@pytest.mark.parametrize('name', ['free', 'gravity_spring_payload', 'three_link'])
+def test_numba_and_numpy_fastest_rates_agree(name):
+    arm = LINEAR_ARMS[name]()
+    rng = np.random.default_rng(6)
+    x = _random_y(rng, arm.n, 3)[:, :3 * arm.n] * 0.3
+    a = make_kernels(arm, 'numba').fastest_rate(x, 1e-6)
+    b = make_kernels(arm, 'numpy').fastest_rate(x, 1e-6)
+    assert a == pytest.approx(b, rel=1e-6)
+    jac = np.stack([make_kernels(arm, 'numpy').state_jacobian(s, 1e-6) for s in x])
+    assert a == pytest.approx(np.abs(np.linalg.eigvals(jac)).max(), rel=1e-6)
+
+
 def test_cost_component_integrates_psi_z_squared():
     # psi = 0 except psi_z, a free arm at rest: psi_z stays constant, c grows linearly.
     arm = Arm()

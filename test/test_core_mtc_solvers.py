@@ -307,3 +307,30 @@ def test_redundant_three_link_arm():
         warnings.simplefilter('error')
         fine = plan_min_torque_change(prob, max_step=0.04, min_steps=6)
     assert fine.cost_torque_change == pytest.approx(res.cost_torque_change, rel=1e-4)
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason='numba not available')
+@pytest.mark.parametrize('name', ['fig3b', 'fig6b', 'fig7a'])
+def test_compiled_mesh_guess_equals_the_numpy_one(name):
+    from mtc_planner.core.hamiltonian import make_kernels
+    from mtc_planner.core.initial_guess import (costate_along, costate_on_mesh,
+                                                reference_trajectory, SIDES)
+    prob = _problem(name, via=None)
+    ref = reference_trajectory(prob)
+    bounds, steps = np.array([0.0, 0.2, prob.duration]), np.array([4, 6])
+    y_nb, first = costate_on_mesh(prob, ref, make_kernels(prob.arm, 'numba'), bounds, steps)
+    y_np, first_np = costate_on_mesh(prob, ref, make_kernels(prob.arm, 'numpy'), bounds, steps)
+    np.testing.assert_array_equal(first, [0, 5])
+    np.testing.assert_array_equal(first_np, first)
+    scale = np.abs(y_np).max(axis=0) + 1e-12
+    np.testing.assert_allclose(y_nb / scale, y_np / scale, rtol=0, atol=1e-6)
+    # The same rows as costate_along at the node times with their stencil sides.
+    times = np.r_[np.linspace(0.0, 0.2, 5), np.linspace(0.2, prob.duration, 7)]
+    sides = np.full(12, SIDES['central'])
+    sides[[0, 5]], sides[[4, 11]] = SIDES['forward'], SIDES['backward']
+    y_along = costate_along(prob, ref, make_kernels(prob.arm, 'numpy'), times, sides)
+    # (node times differ from linspace's in the last bit; third-derivative stencils of a
+    # 1 ms spacing amplify that to about 1e-8 of the scale)
+    np.testing.assert_allclose(y_np / scale, y_along / scale, rtol=0, atol=1e-7)
+    np.testing.assert_allclose(y_nb[:, idx.theta(prob.n)], y_along[:, idx.theta(prob.n)],
+                               rtol=0, atol=1e-12)

@@ -832,52 +832,59 @@ if numba is not None:
         row = np.zeros(m + 1)
         der = np.empty(m + 1)
         ws = np.empty(13 * n + 3 * n * n)
-        pw = np.empty(8)
-        b0 = np.empty(8)
-        b1 = np.empty(8)
-        c0 = np.empty(6)
+        # Per interval, the polynomial coefficients in s of every interpolated column (the
+        # Hermite matrices times the end data); per sample, Horner.
+        coef = np.empty((2 * n, 8))
+        ccoef = np.empty((3 * n, 6))
+        d = np.empty(8)
         i = 0
+        cur = -1
+        h = 1.0
         cost_j[0] = 0.0
         for k in range(ts.size):
             t = ts[k]
             while i < nodes - 2 and node_t[i + 1] <= t:
                 i += 1
-            h = node_t[i + 1] - node_t[i]
+            if i != cur:
+                cur = i
+                h = node_t[i + 1] - node_t[i]
+                h2 = h * h
+                h3 = h2 * h
+                for col in range(2 * n):
+                    src = col if col < n else n + col          # theta_i or z_i in y
+                    src2 = n + col if col < n else 4 * n + col  # theta_dot_i or psi_z_i
+                    for e2 in range(2):
+                        r = i + e2
+                        d[4 * e2] = y[r, src]
+                        d[4 * e2 + 1] = h * dy[r, src]
+                        d[4 * e2 + 2] = h2 * dy[r, src2]
+                        d[4 * e2 + 3] = h3 * ddy[r, src2]
+                    for e in range(8):
+                        acc = 0.0
+                        for j in range(8):
+                            acc += w4[e, j] * d[j]
+                        coef[col, e] = acc
+                for col in range(3 * n):
+                    src = 3 * n + col
+                    for e2 in range(2):
+                        r = i + e2
+                        d[3 * e2] = y[r, src]
+                        d[3 * e2 + 1] = h * dy[r, src]
+                        d[3 * e2 + 2] = h2 * ddy[r, src]
+                    for e in range(6):
+                        acc = 0.0
+                        for j in range(6):
+                            acc += w3[e, j] * d[j]
+                        ccoef[col, e] = acc
             s = (t - node_t[i]) / h
-            pw[0] = 1.0
-            for j in range(1, 8):
-                pw[j] = pw[j - 1] * s
-            for j in range(8):
-                v0 = 0.0
-                v1 = 0.0
-                for e in range(8):
-                    v0 += pw[e] * w4[e, j]
-                    if e > 0:
-                        v1 += e * pw[e - 1] * w4[e, j]
-                b0[j] = v0
-                b1[j] = v1
-            for j in range(6):
-                v0 = 0.0
-                for e in range(6):
-                    v0 += pw[e] * w3[e, j]
-                c0[j] = v0
-            h2 = h * h
-            h3 = h2 * h
             for col in range(2 * n):
-                src = col if col < n else n + col          # theta_i or z_i in y
-                src2 = n + col if col < n else 4 * n + col  # theta_dot_i or psi_z_i
-                d00 = y[i, src]
-                d01 = h * dy[i, src]
-                d02 = h2 * dy[i, src2]
-                d03 = h3 * ddy[i, src2]
-                d10 = y[i + 1, src]
-                d11 = h * dy[i + 1, src]
-                d12 = h2 * dy[i + 1, src2]
-                d13 = h3 * ddy[i + 1, src2]
-                val = (b0[0] * d00 + b0[1] * d01 + b0[2] * d02 + b0[3] * d03
-                       + b0[4] * d10 + b0[5] * d11 + b0[6] * d12 + b0[7] * d13)
-                first = (b1[0] * d00 + b1[1] * d01 + b1[2] * d02 + b1[3] * d03
-                         + b1[4] * d10 + b1[5] * d11 + b1[6] * d12 + b1[7] * d13) / h
+                val = coef[col, 7]
+                first = 7.0 * coef[col, 7]
+                for e in range(6, 0, -1):
+                    val = val * s + coef[col, e]
+                    first = first * s + e * coef[col, e]
+                val = val * s + coef[col, 0]
+                first /= h
                 if col < n:
                     q[k, col] = val
                     qd[k, col] = first
@@ -885,10 +892,10 @@ if numba is not None:
                     z[k, col - n] = val
                     zd[k, col - n] = first
             for col in range(3 * n):
-                src = 3 * n + col
-                psi[k, col] = (c0[0] * y[i, src] + c0[1] * h * dy[i, src]
-                               + c0[2] * h2 * ddy[i, src] + c0[3] * y[i + 1, src]
-                               + c0[4] * h * dy[i + 1, src] + c0[5] * h2 * ddy[i + 1, src])
+                val = ccoef[col, 5]
+                for e in range(4, -1, -1):
+                    val = val * s + ccoef[col, e]
+                psi[k, col] = val
             for j in range(n):
                 row[j] = q[k, j]
                 row[n + j] = qd[k, j]

@@ -38,7 +38,7 @@ from mtc_planner.core.minjerk import minimum_jerk
 from mtc_planner.core.problem import MovementProblem
 
 __all__ = ['REFERENCES', 'SIDES', 'Reference', 'reference_trajectory', 'costate_along',
-           'via_jump_multiplier']
+           'costate_on_mesh', 'via_jump_multiplier']
 
 REFERENCES = ('joint', 'hand')
 
@@ -288,6 +288,48 @@ def costate_along(problem: MovementProblem, reference: Reference, kernels: Kerne
     return y
 
 
+def costate_on_mesh(problem: MovementProblem, reference: Reference, kernels: Kernels,
+                    bounds: np.ndarray, phase_steps: np.ndarray):
+    """
+    Return :func:`costate_along` at every step node of a phase mesh, and each phase's first row.
+
+    Parameters
+    ----------
+    problem, reference, kernels
+        As :func:`costate_along`.
+    bounds : ndarray, shape (m + 2,)
+        Phase boundaries (0, via times, t_f), s.
+    phase_steps : ndarray of int, shape (m + 1,)
+        Steps per phase; a phase of k steps has k + 1 nodes, the first with a forward and
+        the last with a backward stencil.
+
+    Returns
+    -------
+    y : ndarray, shape (sum(phase_steps + 1), 6n + 1)
+    first : ndarray of int, shape (m + 1,)
+
+    """
+    phase_steps = np.asarray(phase_steps, dtype=np.int64)
+    count = phase_steps + 1
+    first = np.cumsum(count) - count
+    if kernels.backend == 'numba' and reference.kind == 'joint':
+        # One compiled call: this runs on every request.
+        coeff, knots, jumps, duration = reference._spline
+        y = np.empty((int(count.sum()), 6 * problem.n + 1))
+        _mesh_costate_nb(coeff, knots, jumps, duration, np.ascontiguousarray(bounds, float),
+                         phase_steps, _STENCIL_FRACTION * problem.duration, _OFFSETS,
+                         _WEIGHTS, _CENTRES, problem.n, kernels.model.packed,
+                         kernels.model.has_force, y)
+        return y, first
+    phase = np.repeat(np.arange(phase_steps.size), count)
+    frac = (np.arange(phase.size) - first[phase]) / phase_steps[phase]
+    times = bounds[phase] + (bounds[phase + 1] - bounds[phase]) * frac
+    sides = np.full(phase.size, SIDES['central'])
+    sides[first] = SIDES['forward']
+    sides[first + phase_steps] = SIDES['backward']
+    return costate_along(problem, reference, kernels, times, sides), first
+
+
 def via_jump_multiplier(arm, q: np.ndarray, jump: np.ndarray) -> np.ndarray:
     """
     Return the least-squares nu with J(q)^T nu = jump (the via multiplier guess), shape (2,).
@@ -381,3 +423,35 @@ if hamiltonian.numba is not None:
                 q[r, i] = v0
                 qd[r, i] = v1 / duration
                 qdd[r, i] = v2 / (duration * duration)
+
+    @hamiltonian.numba.njit(cache=True, nogil=True, error_model='numpy')
+    def _mesh_costate_nb(coeff, knots, jumps, duration, bounds, phase_steps, delta, offsets,
+                         weights, centres, n, prm, has_force, y):
+        # costate_on_mesh: the node times and stencil sides of every phase, the spline at
+        # the stencil points, then _costate_nb.
+        rows = y.shape[0]
+        pts = offsets.shape[1]
+        tt = np.empty(rows * pts)
+        side = np.empty(rows, dtype=np.int64)
+        r = 0
+        for p in range(phase_steps.size):
+            m = phase_steps[p]
+            for j in range(m + 1):
+                t = bounds[p] + (bounds[p + 1] - bounds[p]) * j / m
+                sd = 1 if j == 0 else (2 if j == m else 0)
+                side[r] = sd
+                for e in range(pts):
+                    tt[r * pts + e] = t + delta * offsets[sd, e]
+                r += 1
+        q = np.empty((tt.size, n))
+        qd = np.empty((tt.size, n))
+        qdd = np.empty((tt.size, n))
+        _spline_nb(coeff, knots, jumps, duration, tt, q, qd, qdd)
+        w = np.empty((rows, weights.shape[1], pts))
+        centre = np.empty(rows, dtype=np.int64)
+        for k in range(rows):
+            centre[k] = centres[side[k]]
+            for a in range(weights.shape[1]):
+                for e in range(pts):
+                    w[k, a, e] = weights[side[k], a, e]
+        _costate_nb(q, qd, qdd, w, centre, delta, n, prm, has_force, y)

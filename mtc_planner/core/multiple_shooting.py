@@ -51,14 +51,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import functools
+import math
 import time
 import warnings
 
 import numpy as np
 
 from mtc_planner.core.hamiltonian import idx, Kernels, make_kernels, state_size
-from mtc_planner.core.initial_guess import (costate_along, reference_trajectory,
-                                            REFERENCES, SIDES, via_jump_multiplier)
+from mtc_planner.core.initial_guess import (costate_on_mesh, reference_trajectory,
+                                            REFERENCES, via_jump_multiplier)
 from mtc_planner.core.msn_compiled import nodes_compiled, solve_compiled
 from mtc_planner.core.problem import MovementProblem
 from mtc_planner.core.result import NodeTrajectory, Status, TorqueChangeResult
@@ -113,6 +114,10 @@ class Layout:
     @classmethod
     def build(cls, n: int, phase_steps, steps_per_segment: int) -> 'Layout':
         """Split each phase into segments of at most ``steps_per_segment`` steps."""
+        return _layout(int(n), tuple(int(m) for m in phase_steps), int(steps_per_segment))
+
+    @classmethod
+    def _build(cls, n: int, phase_steps, steps_per_segment: int) -> 'Layout':
         phase, steps, first = [], [], []
         for p, m in enumerate(phase_steps):
             start = 0
@@ -135,19 +140,19 @@ class Layout:
     @property
     def node_segment(self) -> np.ndarray:
         """Return the segment of every integration node, phase by phase (via times twice)."""
-        return self._node_index()[0]
+        return self._node_index[0]
 
     @property
     def node_step(self) -> np.ndarray:
         """Return the step index, within its segment, of every integration node."""
-        return self._node_index()[1]
+        return self._node_index[1]
 
     @property
     def phase_end_nodes(self) -> np.ndarray:
         """Return the positions of the phases' last nodes among the integration nodes."""
-        return self._node_index()[2]
+        return self._node_index[2]
 
-    @functools.lru_cache(maxsize=1)
+    @functools.cached_property
     def _node_index(self):
         last = np.append(self.seg_phase[1:] != self.seg_phase[:-1], True)
         count = self.seg_steps + last
@@ -183,6 +188,12 @@ class Layout:
     def via_node(self, v: int) -> int:
         """Index of the segment that starts at via point v."""
         return int(np.flatnonzero((self.seg_phase == v + 1) & (self.seg_first == 0))[0])
+
+
+@functools.lru_cache(maxsize=256)
+def _layout(n: int, phase_steps: tuple, steps_per_segment: int) -> Layout:
+    # Layouts are immutable and few (they depend on small integers only): built once each.
+    return Layout._build(n, phase_steps, steps_per_segment)
 
 
 def _jt_nu_and_hessian(arm, q, nu):
@@ -281,12 +292,12 @@ class MultipleShooting:
         ref = reference_trajectory(prob, self.reference_kind)
         bounds = np.concatenate([[0.0], ref.via_times, [prob.duration]])
         step = min(self.max_step, _STEP_RATE / self._rate())
-        phase_steps = [max(self.min_steps, int(np.ceil(d / step - 1e-9)))
-                       for d in np.diff(bounds)]
+        edges = bounds.tolist()
+        phase_steps = [max(self.min_steps, math.ceil((b - a) / step - 1e-9))
+                       for a, b in zip(edges[:-1], edges[1:])]
         lay = Layout.build(n, phase_steps, self.steps_per_segment)
         self.layout, self.reference = lay, ref
-        times, sides, first_row = self._guess_times(bounds)
-        guess = costate_along(prob, ref, self.kernels, times, sides)
+        guess, first_row = costate_on_mesh(prob, ref, self.kernels, bounds, lay.phase_steps)
         # Variable-group scales from the guess over the whole movement (joint angles: 1 rad).
         # (theta_dot, z, psi_theta, psi_thetadot, psi_z): largest magnitude over the guess;
         # the torques' scale is at least the holding torques.
@@ -310,24 +321,6 @@ class MultipleShooting:
             w[lay.nu(v)] = via_jump_multiplier(prob.arm, right[idx.theta(n)], jump)
             w[lay.via_time(v)] = ref.via_times[v]
         return w
-
-    def _guess_times(self, bounds):
-        """
-        Return the times and stencil sides of the guess rows and each phase's first row.
-
-        One row per integration step node of every phase (a via time has two rows, the end
-        of one phase and the start of the next).
-        """
-        steps = self.layout.phase_steps
-        count = steps + 1
-        first = np.cumsum(count) - count
-        phase = np.repeat(np.arange(steps.size), count)
-        frac = (np.arange(phase.size) - first[phase]) / steps[phase]
-        times = bounds[phase] + (bounds[phase + 1] - bounds[phase]) * frac
-        sides = np.full(phase.size, SIDES['central'])
-        sides[first] = SIDES['forward']
-        sides[first + steps] = SIDES['backward']
-        return times, sides, first
 
     def _rate(self) -> float:
         """
