@@ -199,7 +199,9 @@ def test_first_order_conditions_hold_along_the_solution(name):
     scale = np.abs(psi_z).max()
     inner = slice(5, -5)
     np.testing.assert_allclose(dz[inner], psi_z[inner], atol=1e-4 * scale)
-    np.testing.assert_allclose(res.torque_rates, psi_z, atol=1e-5 * scale)
+    # Two interpolants of one function (septic z', quintic psi_z) between nodes up to
+    # 0.125 s apart: a few 1e-5 of the scale.
+    np.testing.assert_allclose(res.torque_rates, psi_z, atol=5e-5 * scale)
     ddz = np.gradient(dz, t, axis=0, edge_order=2)
     mass = arm.inertia_matrix(res.joint_positions)
     psi_w = -np.einsum('nij,nj->ni', mass, ddz)

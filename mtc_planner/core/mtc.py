@@ -21,8 +21,10 @@ from __future__ import annotations
 import functools
 import inspect
 import time
+import warnings
 
 from mtc_planner.core.arm import Arm
+from mtc_planner.core.continuation import continue_on_goal
 from mtc_planner.core.forces import Spring
 from mtc_planner.core.hamiltonian import HAVE_NUMBA
 from mtc_planner.core.multiple_shooting import MultipleShooting
@@ -64,8 +66,8 @@ def solver_for(problem: MovementProblem, method: str = DEFAULT_METHOD, **options
     return cls(problem, **options)
 
 
-def plan_min_torque_change(problem: MovementProblem, method: str = DEFAULT_METHOD,
-                           **options) -> TorqueChangeResult:
+def plan_min_torque_change(problem: MovementProblem, method: str = DEFAULT_METHOD, *,
+                           continuation: bool = True, **options) -> TorqueChangeResult:
     """
     Plan the minimum torque-change movement of ``problem``.
 
@@ -75,6 +77,11 @@ def plan_min_torque_change(problem: MovementProblem, method: str = DEFAULT_METHO
         The movement.
     method : {'msn', 'shooting'}
         Solver (see the module docstring).
+    continuation : bool
+        With ``'msn'``, when the direct solve of a point-to-point movement does not
+        converge, solve it again by continuation on the goal posture
+        (:func:`~mtc_planner.core.continuation.continue_on_goal`); the result's
+        ``continuation`` then lists the members solved.
     **options
         Keyword options of the solver class (``help(METHODS[method])``).
 
@@ -84,7 +91,21 @@ def plan_min_torque_change(problem: MovementProblem, method: str = DEFAULT_METHO
         ``success`` is False, with a RuntimeWarning, when the solver did not converge.
 
     """
-    return solver_for(problem, method, **options).solve()
+    if (method != MultipleShooting.method or not continuation or problem.n_via
+            or 'initial' in options):
+        return solver_for(problem, method, **options).solve()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter('always', RuntimeWarning)
+        first = solver_for(problem, method, **options).solve()
+    if first.success:
+        return first
+    result = continue_on_goal(
+        problem, first,
+        lambda member, initial: solver_for(member, method, initial=initial, **options).solve())
+    if not result.success:
+        for w in caught:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return result
 
 
 def warmup() -> float:

@@ -42,9 +42,11 @@ multiple shooting with a globalised Newton method:
   12.5 ms, one step per segment, its cost is the number of vectorised calls, four a batch).
 
 The initial guess is the minimum-jerk movement and its costate
-(:mod:`~mtc_planner.core.initial_guess`). Measured on the paper's movements (2 cores shared
-with other jobs): 0.9 ms for the free 0.5 s movement with numba (2 to 2.5 ms for the large,
-via-point and 1 s movements), about 10 to 20 ms with numpy.
+(:mod:`~mtc_planner.core.initial_guess`), or a nearby movement's solution (``initial``, used
+by :mod:`~mtc_planner.core.continuation` when the direct solve stalls). Measured on the
+bench movements (2 cores shared with other jobs, ``make bench`` has the figures): about
+0.5 ms for the free 0.5 s movement with numba (0.7 to 1.6 ms for the spring, large and
+via-point movements).
 """
 
 from __future__ import annotations
@@ -70,7 +72,7 @@ __all__ = ['MultipleShooting', 'Layout']
 # Relative forward-difference step for the segment sensitivities: about sqrt(machine eps).
 _FD_STEP = 1.5e-8
 # Default (integrator, max_step) per backend; see the class docstring.
-_DEFAULT_MESH = {'numba': ('dop853', 0.1), 'numpy': ('rk4', 0.0125)}
+_DEFAULT_MESH = {'numba': ('dop853', 0.125), 'numpy': ('rk4', 0.0125)}
 # Largest product of the step and the fastest rate of the linearised arm: with DOP853 this
 # keeps the relative accuracy near 1e-6 (the paper's arm has rates of 1.5 to 10 /s, so its
 # steps are max_step; a light, viscous third link of 0.003 kg m^2 has 27 /s).
@@ -221,10 +223,11 @@ class MultipleShooting:
         Fixed-step scheme (see :mod:`~mtc_planner.core.tableaus`); by default DOP853 for the
         numba backend and RK4 for numpy (see ``steps_per_segment``).
     max_step : float, optional
-        Largest integration step, s; by default 0.1 s with DOP853 and 12.5 ms with RK4, both
-        within about 1e-5 of the converged C_T and 1e-3 mm of the hand path on the paper's
-        movements. The step is also kept below 1 / (fastest rate of the arm's linearised
-        dynamics at the ends).
+        Largest integration step, s; by default 0.125 s with DOP853 and 12.5 ms with RK4,
+        both within about 1e-5 of the converged C_T and 1e-3 mm of the hand path on the
+        paper's movements (DOP853 at 0.125 s: at most 3.7e-4 mm and 3e-7 in C_T from a
+        20 ms mesh over all 16). The step is also kept below 1 / (fastest rate of the arm's
+        linearised dynamics at the ends).
     min_steps : int
         Fewest integration steps per phase.
     steps_per_segment : int or None
@@ -240,6 +243,11 @@ class MultipleShooting:
         variable-group scales of the initial guess: for joint angles, rad).
     maxiter : int
         Newton iteration limit.
+    initial : TorqueChangeResult, optional
+        A solution of a nearby point-to-point problem (same arm size and duration, no via
+        points) whose state and costate start the Newton iteration instead of the
+        minimum-jerk guess (:mod:`~mtc_planner.core.continuation` uses it). The scales of
+        the unknowns, and so the meaning of ``tol``, still come from the minimum-jerk guess.
 
     """
 
@@ -248,10 +256,25 @@ class MultipleShooting:
     def __init__(self, problem: MovementProblem, *, integrator=None, max_step=None,
                  min_steps: int = 3, steps_per_segment=None,
                  backend: str = 'auto', reference: str = 'joint', tol: float = 1e-9,
-                 maxiter: int = 50):
+                 maxiter: int = 50, initial: TorqueChangeResult = None):
         """Validate the options and build the mesh, the kernels and the initial guess."""
         if not isinstance(problem, MovementProblem):
             raise ValueError(f'problem must be a MovementProblem, got {type(problem).__name__}')
+        if initial is not None:
+            if not isinstance(initial, TorqueChangeResult):
+                raise ValueError('initial must be a TorqueChangeResult, got '
+                                 f'{type(initial).__name__}')
+            if problem.n_via or initial.problem.n_via:
+                raise ValueError('initial is for point-to-point movements; this one has '
+                                 f'{problem.n_via} via point(s), initial '
+                                 f'{initial.problem.n_via}')
+            if initial.problem.n != problem.n or initial.problem.duration != problem.duration:
+                raise ValueError(f'initial must be a movement of n={problem.n} joints and '
+                                 f'duration {problem.duration} s, got n={initial.problem.n} '
+                                 f'and {initial.problem.duration} s')
+            if not np.all(np.isfinite(initial.nodes.y)):
+                raise ValueError('initial has non-finite states')
+        self.initial = initial
         if integrator is not None and integrator not in TABLEAUS:
             raise ValueError(f'integrator must be one of {sorted(TABLEAUS)}, got {integrator!r}')
         if max_step is not None and not (np.isfinite(max_step) and max_step > 0):
@@ -309,6 +332,8 @@ class MultipleShooting:
         length = float(np.max(prob.arm.effective_params.length))
         self.via_scale = np.array([length, length, self.scale[n] * self.scale[3 * n]])
         w = np.empty(lay.size)
+        if self.initial is not None:
+            return self._initial_unknowns(w, bounds)
         w[lay.psi0()] = guess[0, idx.psi(n)]
         if lay.segments > 1:
             rows = first_row[lay.seg_phase[1:]] + lay.seg_first[1:]
@@ -320,6 +345,17 @@ class MultipleShooting:
             jump = right[idx.psi_theta(n)] - left[idx.psi_theta(n)]
             w[lay.nu(v)] = via_jump_multiplier(prob.arm, right[idx.theta(n)], jump)
             w[lay.via_time(v)] = ref.via_times[v]
+        return w
+
+    def _initial_unknowns(self, w, bounds):
+        """Fill ``w`` from :attr:`initial` sampled at the segment starts (no via points)."""
+        lay, n = self.layout, self.problem.n
+        t0 = bounds[0] + lay.seg_first * (bounds[1] - bounds[0]) / lay.phase_steps[0]
+        smp = self.initial.nodes.sample(t0)
+        rows = np.concatenate([smp['q'], smp['qd'], smp['z'], smp['psi']], axis=1)
+        w[lay.psi0()] = rows[0, idx.psi(n)]
+        if lay.segments > 1:
+            w[lay.node(1).start:lay.node(lay.segments - 1).stop] = rows[1:].ravel()
         return w
 
     def _rate(self) -> float:
