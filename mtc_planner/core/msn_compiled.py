@@ -104,6 +104,29 @@ if AVAILABLE:
         return True
 
     @_njit
+    def _unpack(w, n, P, K, seg_phase, seg_first, phase_steps, x0, duration, bounds, h, t0,
+                starts):
+        # The unknowns w as phase bounds (P + 2,), segment steps h and start times t0 (K,)
+        # and segment start states (K, 6n + 1), the cost entry zero (MultipleShooting._starts).
+        m = 6 * n
+        bounds[0] = 0.0
+        for v in range(P):
+            bounds[v + 1] = w[3 * n + m * (K - 1) + 3 * v + 2]
+        bounds[P + 1] = duration
+        for k in range(K):
+            p = seg_phase[k]
+            h[k] = (bounds[p + 1] - bounds[p]) / phase_steps[p]
+            t0[k] = bounds[p] + seg_first[k] * h[k]
+            for i in range(m + 1):
+                starts[k, i] = 0.0
+        for i in range(3 * n):
+            starts[0, i] = x0[i]
+            starts[0, 3 * n + i] = w[i]
+        for k in range(1, K):
+            for i in range(m):
+                starts[k, i] = w[3 * n + m * (k - 1) + i]
+
+    @_njit
     def _evaluate(w, jac_wanted, n, P, K, seg_phase, seg_steps, seg_first, phase_steps,
                   via_node, x0, xf, via, duration, scale, via_scale, length, ta, tb, prm,
                   has_force, fd_step, starts, y_end, sens, sens_h, defects, terminal,
@@ -113,23 +136,10 @@ if AVAILABLE:
         m = 6 * n
         nn = m + 1
         bounds = np.empty(P + 2)
-        bounds[0] = 0.0
-        for v in range(P):
-            bounds[v + 1] = w[3 * n + m * (K - 1) + 3 * v + 2]
-        bounds[P + 1] = duration
         h = np.empty(K)
-        for k in range(K):
-            p = seg_phase[k]
-            h[k] = (bounds[p + 1] - bounds[p]) / phase_steps[p]
-        for k in range(K):
-            for i in range(nn):
-                starts[k, i] = 0.0
-        for i in range(3 * n):
-            starts[0, i] = x0[i]
-            starts[0, 3 * n + i] = w[i]
-        for k in range(1, K):
-            for i in range(m):
-                starts[k, i] = w[3 * n + m * (k - 1) + i]
+        t0 = np.empty(K)
+        _unpack(w, n, P, K, seg_phase, seg_first, phase_steps, x0, duration, bounds, h, t0,
+                starts)
         with_h = 1 if P > 0 else 0
         if jac_wanted:
             rows = 0
@@ -589,23 +599,11 @@ if AVAILABLE:
         m = 6 * n
         nn = m + 1
         bounds = np.empty(P + 2)
-        bounds[0] = 0.0
-        for v in range(P):
-            bounds[v + 1] = w[3 * n + m * (K - 1) + 3 * v + 2]
-        bounds[P + 1] = duration
         h = np.empty(K)
         t0 = np.empty(K)
-        starts = np.zeros((K, nn))
-        for k in range(K):
-            p = seg_phase[k]
-            h[k] = (bounds[p + 1] - bounds[p]) / phase_steps[p]
-            t0[k] = bounds[p] + seg_first[k] * h[k]
-        for i in range(3 * n):
-            starts[0, i] = x0[i]
-            starts[0, 3 * n + i] = w[i]
-        for k in range(1, K):
-            for i in range(m):
-                starts[k, i] = w[3 * n + m * (k - 1) + i]
+        starts = np.empty((K, nn))
+        _unpack(w, n, P, K, seg_phase, seg_first, phase_steps, x0, duration, bounds, h, t0,
+                starts)
         kmax = 0
         for k in range(K):
             kmax = max(kmax, seg_steps[k])
