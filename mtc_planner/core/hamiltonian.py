@@ -513,6 +513,21 @@ if numba is not None:
         out[oo + 11] = pz1
         out[oo + 12] = 0.5 * (y[10] * y[10] + y[11] * y[11])
 
+    @_njit_inline
+    def _hand_force(has_force, n, length, cp, sp, phid, anchor, kp, kv):
+        # The linear hand force F = Kp (p - anchor) + Kv v from cos/sin of the absolute
+        # angles and their rates; (0, 0) without a force.
+        if not has_force:
+            return 0.0, 0.0
+        px, py, vx, vy = -anchor[0], -anchor[1], 0.0, 0.0
+        for i in range(n):
+            px += length[i] * cp[i]
+            py += length[i] * sp[i]
+            vx -= length[i] * phid[i] * sp[i]
+            vy += length[i] * phid[i] * cp[i]
+        return (kp[0] * px + kp[1] * py + kv[0] * vx + kv[1] * vy,
+                kp[2] * px + kp[3] * py + kv[2] * vx + kv[3] * vy)
+
     @_njit
     def _rhs_general(y, out, oo, n, prm, has_force, ws):
         # n links; ws holds 13 vectors of n and the matrices D, S, M (n x n each).
@@ -546,17 +561,7 @@ if numba is not None:
             for k in range(n):
                 dm[j, k] = c[j, k] * (cp[j] * cp[k] + sp[j] * sp[k])
                 sm[j, k] = c[j, k] * (sp[j] * cp[k] - cp[j] * sp[k])
-        fx = 0.0
-        fy = 0.0
-        if has_force:
-            px, py, vx, vy = -anchor[0], -anchor[1], 0.0, 0.0
-            for i in range(n):
-                px += length[i] * cp[i]
-                py += length[i] * sp[i]
-                vx -= length[i] * phid[i] * sp[i]
-                vy += length[i] * phid[i] * cp[i]
-            fx = kp[0] * px + kp[1] * py + kv[0] * vx + kv[1] * vy
-            fy = kp[2] * px + kp[3] * py + kv[2] * vx + kv[3] * vy
+        fx, fy = _hand_force(has_force, n, length, cp, sp, phid, anchor, kp, kv)
         for j in range(n):
             acc_j = beta[j] * (gx * sp[j] - gy * cp[j])
             for k in range(n):
@@ -734,17 +739,7 @@ if numba is not None:
                 sp[i] = np.sin(phi)
                 phid[i] = a
                 phidd[i] = b
-            fx = 0.0
-            fy = 0.0
-            if has_force:
-                px, py, vx, vy = -anchor[0], -anchor[1], 0.0, 0.0
-                for i in range(n):
-                    px += length[i] * cp[i]
-                    py += length[i] * sp[i]
-                    vx -= length[i] * phid[i] * sp[i]
-                    vy += length[i] * phid[i] * cp[i]
-                fx = kp[0] * px + kp[1] * py + kv[0] * vx + kv[1] * vy
-                fy = kp[2] * px + kp[3] * py + kv[2] * vx + kv[3] * vy
+            fx, fy = _hand_force(has_force, n, length, cp, sp, phid, anchor, kp, kv)
             for j in range(n):
                 acc_j = beta[j] * (gx * sp[j] - gy * cp[j])
                 for k in range(n):
