@@ -9,7 +9,7 @@ from mtc_planner.core.arm import Arm, ArmParams
 from mtc_planner.core.forces import CallableForce, Spring
 from mtc_planner.core.hamiltonian import (HAVE_NUMBA, idx, KernelModel, Kernels, make_kernels,
                                           resolve_backend)
-from mtc_planner.core.result import _interval_polynomials
+from mtc_planner.core.result import hermite
 from mtc_planner.core.tableaus import DOP853, RK4, TABLEAUS
 
 needs_numba = pytest.mark.skipif(not HAVE_NUMBA, reason='numba not available')
@@ -207,23 +207,21 @@ def test_tableaus_are_consistent():
 
 @pytest.mark.parametrize('k', [3, 4])
 def test_hermite_reproduces_polynomials_of_its_degree(k):
-    # Nodes with a zero-length interval (a via time) and uneven spacing; every polynomial of
-    # degree 2k - 1 is reproduced with its first derivative.
     rng = np.random.default_rng(5)
     coeff = rng.normal(size=(2 * k, 3))
     poly = [np.polynomial.Polynomial(coeff[:, j]) for j in range(3)]
 
-    def derivs(x, r):
-        return np.array([[p.deriv(r)(xx) if r else p(xx) for p in poly] for xx in x])
+    def derivs(x):
+        return [np.array([[p.deriv(r)(xx) if r else p(xx) for p in poly] for xx in x])
+                for r in range(k)]
 
-    nodes = np.array([0.0, 0.2, 0.5, 0.5, 0.65, 1.0])
-    f = _interval_polynomials(nodes, [derivs(nodes, r) for r in range(k)])
-    i = np.array([0, 1, 1, 3, 4, 4])
-    s = np.array([0.3, 0.0, 0.9, 0.5, 0.1, 1.0])
-    x = nodes[i] + s * (nodes[i + 1] - nodes[i])
-    val, first = f(i, s)
-    np.testing.assert_allclose(val, derivs(x, 0), rtol=1e-10, atol=1e-10)
-    np.testing.assert_allclose(first, derivs(x, 1), rtol=1e-10, atol=1e-10)
+    t0, t1 = np.array([0.2, 0.2]), np.array([0.5, 0.5])
+    s = np.array([0.3, 0.9])
+    val, first, second = hermite(s, t1 - t0, derivs(t0), derivs(t1))
+    x = t0 + s * (t1 - t0)
+    for r, got in enumerate((val, first, second)):
+        want = np.array([[p.deriv(r)(xx) if r else p(xx) for p in poly] for xx in x])
+        np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-10)
 
 
 def test_backend_selection_and_errors():

@@ -28,7 +28,7 @@ if numba is not None:
 from mtc_planner.core.metrics import jerk_cost
 from mtc_planner.core.problem import MovementProblem
 
-__all__ = ['Status', 'NodeTrajectory', 'TorqueChangeResult']
+__all__ = ['Status', 'NodeTrajectory', 'TorqueChangeResult', 'hermite']
 
 
 # Step of the central difference along the flow, relative to the movement time.
@@ -66,42 +66,40 @@ def _hermite_matrix(k: int) -> np.ndarray:
 _HERMITE = {k: _hermite_matrix(k) for k in (3, 4)}
 
 
-def _interval_polynomials(node_t, ends):
+def hermite(s, h, ends0, ends1):
     """
-    Return the Hermite interpolant of node data, interval by interval, as a function.
+    Evaluate a Hermite interpolant and its first two time derivatives.
 
     Parameters
     ----------
-    node_t : ndarray, shape (M,)
-        Node times, s (zero-length intervals allowed; nothing is sampled on them).
-    ends : sequence of k ndarrays, shape (M, d)
-        Values and time derivatives up to order k - 1 (k = 3 or 4) at the nodes.
+    s : ndarray, shape (N,)
+        Position in the interval, 0..1.
+    h : ndarray, shape (N,)
+        Interval length, s.
+    ends0, ends1 : sequence of k ndarrays, shape (N, d)
+        Value and time derivatives up to order k - 1 (k = 3 or 4) at the interval's ends.
 
     Returns
     -------
-    callable
-        ``f(i, s)`` -> (value, first derivative), shape (N, d) each, at position ``s`` (N,)
-        in 0..1 of intervals ``i`` (N,).
+    value, first, second : ndarray, shape (N, d)
 
     """
-    k = len(ends)
-    h = np.diff(node_t)[:, None]
-    # The polynomial coefficients in s of every interval (M - 1, 2k, d), for the cost of
-    # one small product per interval instead of one per sample.
-    data = np.stack([e[:-1] * h ** r for r, e in enumerate(ends)]
-                    + [e[1:] * h ** r for r, e in enumerate(ends)], axis=1)
-    coef = np.einsum('ej,mjd->med', _HERMITE[k], data)
-
-    def evaluate(i, s):
-        c = coef[i]
-        sc = s[:, None]
-        val = c[:, -1]
-        first = (2 * k - 1) * c[:, -1]
-        for e in range(2 * k - 2, 0, -1):
-            val = val * sc + c[:, e]
-            first = first * sc + e * c[:, e]
-        return val * sc + c[:, 0], first / h[i]
-    return evaluate
+    k = len(ends0)
+    w = _HERMITE[k]
+    deg = 2 * k
+    j = np.arange(deg)
+    powers = s[:, None] ** j
+    d1 = np.zeros_like(powers)
+    d1[:, 1:] = powers[:, :-1] * j[1:]
+    d2 = np.zeros_like(powers)
+    d2[:, 2:] = powers[:, :-2] * (j[2:] * (j[2:] - 1))
+    hc = h[:, None]
+    scaled = ([e * hc ** r for r, e in enumerate(ends0)]
+              + [e * hc ** r for r, e in enumerate(ends1)])
+    data = np.stack(scaled, axis=1)                      # (N, 2k, d)
+    basis = np.stack([powers @ w, d1 @ w, d2 @ w], axis=1)   # (N, 3, 2k)
+    out = np.einsum('nbk,nkd->nbd', basis, data)
+    return out[:, 0], out[:, 1] / hc, out[:, 2] / (hc * hc)
 
 
 @dataclass(frozen=True, eq=False)
@@ -186,16 +184,22 @@ class NodeTrajectory:
         # A sample at a via time lies on the zero-length interval between the two limits:
         # move it to the next (proper) interval.
         i = np.where(self.t[i + 1] > self.t[i], i, np.minimum(i + 1, self.t.size - 2))
-        s = (t - self.t[i]) / (self.t[i + 1] - self.t[i])
+        h = self.t[i + 1] - self.t[i]
+        s = (t - self.t[i]) / h
         # Columns of (theta, z), their first, second and third derivatives in (y, dy, ddy).
         th, w, z, pz = idx.theta(n), idx.theta_dot(n), idx.z(n), idx.psi_z(n)
         cols = np.r_[np.arange(th.start, th.stop), np.arange(z.start, z.stop)]
         cols2 = np.r_[np.arange(w.start, w.stop), np.arange(pz.start, pz.stop)]
+
+        def ends(r):
+            return [self.y[r][:, cols], self.dy[r][:, cols], self.dy[r][:, cols2],
+                    self.ddy[r][:, cols2]]
+
+        val, first, _ = hermite(s, h, ends(i), ends(i + 1))
         ps = idx.psi(n)
-        septic = [self.y[:, cols], self.dy[:, cols], self.dy[:, cols2], self.ddy[:, cols2]]
-        quintic = [self.y[:, ps], self.dy[:, ps], self.ddy[:, ps]]
-        val, first = _interval_polynomials(self.t, septic)(i, s)
-        psi, _ = _interval_polynomials(self.t, quintic)(i, s)
+        psi, _, _ = hermite(s, h, [self.y[i][:, ps], self.dy[i][:, ps], self.ddy[i][:, ps]],
+                            [self.y[i + 1][:, ps], self.dy[i + 1][:, ps],
+                             self.ddy[i + 1][:, ps]])
         states = np.zeros((t.size, 6 * n + 1))
         states[:, idx.theta(n)] = val[:, :n]
         states[:, idx.theta_dot(n)] = first[:, :n]
