@@ -21,6 +21,7 @@ from scipy.interpolate import CubicHermiteSpline
 
 from mtc_planner.core import continuation
 from mtc_planner.core.arm import Arm
+from mtc_planner.core.forces import Spring
 from mtc_planner.core.metrics import torque_change_cost
 from mtc_planner.core.minjerk import joint_trajectory, minimum_jerk
 from mtc_planner.core.mtc import plan_min_torque_change
@@ -200,3 +201,32 @@ def test_continuation_is_not_tried_after_success_or_an_exhausted_iteration_limit
     with pytest.warns(RuntimeWarning, match='iteration limit'):
         res = plan_min_torque_change(_hard('swing_0.5s'), maxiter=2)
     assert res.status == Status.MAXITER and 'continuation' not in res
+
+
+def _random_movements(seed, count):
+    """Yield seeded random reachable rest-to-rest movements: free, vertical, spring."""
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        radius = rng.uniform(0.2, 0.6, 2)
+        angle = rng.uniform(-0.3, 2.6, 2)
+        start, goal = (radius[:, None] * np.stack([np.cos(angle), np.sin(angle)], 1))
+        duration = rng.uniform(0.3, 1.5)
+        kind = rng.integers(3)
+        arm = (Arm() if kind == 0 else Arm(gravity=(0.0, 9.81)) if kind == 1
+               else Arm(hand_force=Spring(rng.uniform(10.0, 80.0), (0.0, 0.3))))
+        if np.linalg.norm(goal - start) < 0.05:
+            continue
+        yield MovementProblem(arm=arm, duration=duration, start=start, goal=goal)
+
+
+def test_every_movement_of_a_random_sweep_converges():
+    # 294 movements (hand 0.2 to 0.6 m from the shoulder, 0.3 to 1.5 s, a third each free,
+    # vertical and against a spring): without the continuation 12 of them fail.
+    results = [_quiet(plan_min_torque_change, prob) for prob in _random_movements(11, 300)]
+    assert len(results) == 294
+    failed = [r.message for r in results if not r.success]
+    assert failed == []
+    continued = [r for r in results if 'continuation' in r]
+    assert 1 <= len(continued) <= 20
+    for res in results:
+        np.testing.assert_allclose(res.hand[-1], res.problem.hand_goal, atol=1e-7)
