@@ -12,6 +12,9 @@ class, scipy style, and rejects options the solver does not take:
 * ``'shooting'``: :class:`~mtc_planner.core.shooting.PaperShooting`, the paper's scheme
   (eqs. 5.7 to 5.11, alpha = 0 start, slowdown gamma = 0.4).
 
+With ``'msn'``, a point-to-point movement whose Newton iteration stalls is solved again by
+continuation on the goal posture (:mod:`~mtc_planner.core.continuation`).
+
 :func:`warmup` compiles (or loads from numba's on-disk cache) every compiled kernel, so that
 no request pays for compilation; nodes call it when they start.
 """
