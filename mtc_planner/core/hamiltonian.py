@@ -419,8 +419,13 @@ def _two_link_field(th1, th2, w1, w2, z1, z2, pth1, pth2, pw1, pw2, prm, has_for
     c00, c01, c11 = prm[0], prm[1], prm[3]
     beta0, beta1, len0, len1, visc0, visc1 = prm[4], prm[5], prm[6], prm[7], prm[8], prm[9]
     gx, gy = prm[10], prm[11]
-    c1, s1 = np.cos(th1), np.sin(th1)
     c2, s2 = np.cos(th2), np.sin(th2)
+    if has_force or gx != 0.0 or gy != 0.0:
+        c1, s1 = np.cos(th1), np.sin(th1)
+    else:
+        # Without gravity and hand force theta_1 enters only through terms multiplied by
+        # zero (the field is invariant to rotating the arm): skip its cosine and sine.
+        c1, s1 = 1.0, 0.0
     cp0, sp0 = c1, s1
     cp1, sp1 = c1 * c2 - s1 * s2, s1 * c2 + c1 * s2
     pd0 = w1
