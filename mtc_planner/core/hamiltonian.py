@@ -406,7 +406,8 @@ def integrate_numpy(model: KernelModel, y0, t0, h, nsteps, tableau: Tableau, rec
     return (y, traj) if record else y
 
 
-def _two_link_field(th1, th2, w1, w2, z1, z2, pth1, pth2, pw1, pw2, prm, has_force):
+def _two_link_field(th1, th2, w1, w2, z1, z2, pth1, pth2, pw1, pw2, prm, has_force,
+                    accel_only=False):
     """
     Return the two-link field's nontrivial parts, written out (twice as fast as n-link loops).
 
@@ -414,7 +415,8 @@ def _two_link_field(th1, th2, w1, w2, z1, z2, pth1, pth2, pw1, pw2, prm, has_for
     ...) for n = 2, scalars (numba) or columns of shape (B,) (numpy): one source for both
     backends. ``prm`` is :attr:`KernelModel.packed` (c is 2 x 2 at prm[0:4]). Returns
     (theta_ddot_1, theta_ddot_2, dpsi_theta_1, dpsi_theta_2, dpsi_thetadot_1,
-    dpsi_thetadot_2, dpsi_z_1, dpsi_z_2).
+    dpsi_thetadot_2, dpsi_z_1, dpsi_z_2); with ``accel_only`` the joint accelerations only
+    (the costate parts zero), for the samplers' forward dynamics.
     """
     c00, c01, c11 = prm[0], prm[1], prm[3]
     beta0, beta1, len0, len1, visc0, visc1 = prm[4], prm[5], prm[6], prm[7], prm[8], prm[9]
@@ -454,6 +456,8 @@ def _two_link_field(th1, th2, w1, w2, z1, z2, pth1, pth2, pw1, pw2, prm, has_for
     inv = 1.0 / (m00 * m11 - m01 * m01)
     a0 = (m11 * r0 - m01 * r1) * inv
     a1 = (m00 * r1 - m01 * r0) * inv
+    if accel_only:
+        return a0, a1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     l0 = (m11 * pw1 - m01 * pw2) * inv
     l1 = (m00 * pw2 - m01 * pw1) * inv
     f0 = a0
@@ -896,11 +900,16 @@ if numba is not None:
                 for e in range(4, -1, -1):
                     val = val * s + ccoef[col, e]
                 psi[k, col] = val
-            for j in range(n):
-                row[j] = q[k, j]
-                row[n + j] = qd[k, j]
-                row[2 * n + j] = z[k, j]
-            _rhs_any(row, der, 0, n, prm, has_force, ws)
+            if n == 2:
+                der[n], der[n + 1] = _two_link_nb(q[k, 0], q[k, 1], qd[k, 0], qd[k, 1],
+                                                  z[k, 0], z[k, 1], 0.0, 0.0, 0.0, 0.0, prm,
+                                                  has_force, True)[:2]
+            else:
+                for j in range(n):
+                    row[j] = q[k, j]
+                    row[n + j] = qd[k, j]
+                    row[2 * n + j] = z[k, j]
+                _rhs_any(row, der, 0, n, prm, has_force, ws)
             phi = 0.0
             phid = 0.0
             phidd = 0.0
