@@ -353,6 +353,9 @@ def _spline_for_knots(c: np.ndarray, knots: np.ndarray, via: np.ndarray):
     and W the truncated powers between knots. (W - V _END^-1 B) is minus the Gram kernel of the
     clamped quintic problem; for m = 1 it is -(s (1 - s))^5 / 20.
 
+    ``knots`` is (m,), or (B, m) for a batch of knot sets solved at once (then every result
+    gains the leading axis B).
+
     Returns
     -------
     total : ndarray, shape (6, 2)
@@ -365,19 +368,24 @@ def _spline_for_knots(c: np.ndarray, knots: np.ndarray, via: np.ndarray):
         Exact gradient dC/ds_k = pi_k . x'(s_k) of the normalised cost.
 
     """
-    resid = via - _polyval_derivative(c, knots, 0)
+    single = knots.ndim == 1
+    knots = np.atleast_2d(knots)                                                # (B, m)
+    powers = knots[..., None] ** np.arange(6)                                   # (B, m, 6)
+    resid = via - powers @ c                                                    # (B, m, 2)
     tail = 1.0 - knots
-    b = np.stack([tail ** 5 / 120.0, tail ** 4 / 24.0, tail ** 3 / 6.0])      # (3, m)
-    k3 = knots ** 3
-    v = np.stack([k3, k3 * knots, k3 * knots * knots], axis=1)                # (m, 3)
-    diff = np.maximum(knots[:, None] - knots[None, :], 0.0)
+    b = np.stack([tail ** 5 / 120.0, tail ** 4 / 24.0, tail ** 3 / 6.0], axis=1)  # (B, 3, m)
+    v = powers[..., 3:]                                                         # (B, m, 3)
+    diff = np.maximum(knots[:, :, None] - knots[:, None, :], 0.0)               # (B, m, m)
     end_b = _END_INV @ b
-    jumps = np.linalg.solve(diff ** 5 / 120.0 - v @ end_b, resid)
-    total = c.copy()
-    total[3:] -= end_b @ jumps
-    cost = _quintic_cost(c) - 0.5 * float((jumps * resid).sum())
-    vel = _polyval_derivative(total, knots, 1) + (diff ** 4 / 24.0) @ jumps
-    return total, jumps, cost, (jumps * vel).sum(axis=1)
+    jumps = np.linalg.solve(diff ** 5 / 120.0 - v @ end_b, resid)               # (B, m, 2)
+    total = np.repeat(c[None], knots.shape[0], axis=0)
+    total[:, 3:] -= end_b @ jumps
+    cost = _quintic_cost(c) - 0.5 * (jumps * resid).sum(axis=(1, 2))
+    vel = powers @ (_DIFF[1] @ total) + (diff ** 4 / 24.0) @ jumps
+    grad = (jumps * vel).sum(axis=2)
+    if single:
+        return total[0], jumps[0], float(cost[0]), grad[0]
+    return total, jumps, cost, grad
 
 
 # --------------------------------------------------------------------------- Appendix C
@@ -550,17 +558,26 @@ def _newton_times(c, via, tol, maxiter):
     w = np.log(h0[1:] / h0[0])
 
     def knots_of(w):
-        e = np.exp(np.concatenate([[0.0], w]) - max(0.0, float(np.max(w))))
-        h = e / e.sum()
-        return h, np.cumsum(h)[:m]
+        # w (..., m) -> segment durations (..., m + 1) and knots (..., m).
+        full = np.concatenate([np.zeros(w.shape[:-1] + (1,)), w], axis=-1)
+        e = np.exp(full - np.maximum(0.0, w.max(axis=-1, keepdims=True)))
+        h = e / e.sum(axis=-1, keepdims=True)
+        return h, np.cumsum(h, axis=-1)[..., :m]
 
     def cost_grad(w):
+        # For one w (m,) or a batch (B, m), in one solve of the batch.
         h, knots = knots_of(w)
-        _, _, cost, grad = _spline_for_knots(c, knots, via)
+        _, _, cost, grad = _spline_for_knots(c, np.atleast_2d(knots), via)
+        h = np.atleast_2d(h)
         # Segments j = 0..m; knot k = 1..m sits at s_k = sum_{i<k} h_i, so
         # ds_k/dw_j = h_j [j < k] - h_j s_k and dC/dw_j = h_j (sum_{k>j} g_k - sum_k g_k s_k).
-        later = np.append(np.cumsum(grad[::-1])[::-1][1:], 0.0)
-        return cost / scale, h[1:] * (later - float(grad @ knots)) / scale
+        later = np.cumsum(grad[:, ::-1], axis=1)[:, ::-1]
+        later = np.concatenate([later[:, 1:], np.zeros((later.shape[0], 1))], axis=1)
+        dots = (grad * np.atleast_2d(knots)).sum(axis=1, keepdims=True)
+        g = h[:, 1:] * (later - dots) / scale
+        if w.ndim == 1:
+            return float(cost[0]) / scale, g[0]
+        return cost / scale, g
 
     # Normalising by the first-guess cost makes ``tol`` relative.
     scale = max(_spline_for_knots(c, knots_of(w)[1], via)[2], np.finfo(float).tiny)
@@ -574,10 +591,11 @@ def _newton_times(c, via, tol, maxiter):
         if nit >= maxiter:
             break
         nit += 1
-        cols = [cost_grad(w + _HESS_STEP * e)[1] - cost_grad(w - _HESS_STEP * e)[1]
-                for e in np.eye(m)]
+        # The 2m stencil points of the central-difference Hessian in one batch.
+        eye = _HESS_STEP * np.eye(m)
+        grads = cost_grad(np.concatenate([w + eye, w - eye]))[1]
         nfev += 2 * m
-        hmat = np.array(cols) / (2.0 * _HESS_STEP)
+        hmat = (grads[:m] - grads[m:]) / (2.0 * _HESS_STEP)
         evals, evecs = np.linalg.eigh(0.5 * (hmat + hmat.T))
         floor = 1e-8 * max(1.0, float(np.abs(evals).max()))
         step = -evecs @ ((evecs.T @ g) / np.maximum(np.abs(evals), floor))
