@@ -8,10 +8,11 @@ Benchmarks over DDS with real processes (issue 9, sections 3, 4 and 5).
   after the node came up, then sequential requests for both models, then a burst of 200).
   Every answer must be a success whose hand path equals the in-process plan of the same
   movement.
-* :func:`simulator_speed`: ``arm_sim_node`` as fast as possible at 1 kHz, publishing every
-  step; a torque profile of several simulated seconds is played and timed from publishing it
-  to its ``rollout_status``; the executed trajectory must equal the core plant's simulation
-  of the same profile.
+* :func:`simulator_speed`: ``arm_sim_node`` as fast as possible at 1 kHz, publishing
+  joint_states every step (the default) and every 10th step (``fast.joint_states_every``);
+  a torque profile of several simulated seconds is played and timed from publishing it to
+  its ``rollout_status``; the executed trajectory must equal the core plant's simulation of
+  the same profile.
 * :func:`learning_over_ros`: ``ilc_node`` learning the free movement on ``arm_sim_node``
   (both as fast as possible), timed by the node's own ``IlcIteration`` reports.
 
@@ -332,28 +333,15 @@ def _core_plant_speed(x0, t, z, dt, block) -> dict:
             'profile': profile_top(run, calls=1)}
 
 
-def simulator_speed(quick: bool = False, duration: float = None, repeats: int = None) -> dict:
-    """
-    Return the simulator's real-time factor as fast as possible at 1 kHz, with publishing.
+# Attempts at a reset call, within _TIMEOUT in all.
+_RESET_ATTEMPTS = 4
+# The as-fast-as-possible setting measured besides the default: joint_states for every
+# 10th sample of a rollout (``fast.joint_states_every``), 100 Hz of simulated time.
+_SIM_FAST_EVERY = 10
 
-    Parameters
-    ----------
-    quick : bool
-        One profile of 2 s instead of three of 10 s.
-    duration, repeats : optional
-        Override the profile length (s) and the number of profiles played.
 
-    Returns
-    -------
-    dict
-        ``simulated_s``, ``wall_s`` (publishing the profile to its rollout_status),
-        ``real_time_factor``, ``samples`` (joint_states published in the rollout) and
-        ``received`` (joint_states this process received), ``correct`` (the executed
-        states equal the core plant's simulation of the profile to 1e-9) and
-        ``core_plant``: the core plant's own speed in this process, without ROS, with a
-        cProfile of it.
-
-    """
+def _simulator_runs(t, z, x0, expect, repeats, every) -> list:
+    """Play the profile `repeats` times on a fresh ``arm_sim_node``; return one row a run."""
     from mtc_planner_msgs.msg import RolloutStatus
     from mtc_planner_msgs.srv import ResetArm
     from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -362,10 +350,8 @@ def simulator_speed(quick: bool = False, duration: float = None, repeats: int = 
 
     from mtc_planner.ros import convert
 
-    duration = duration or (2.0 if quick else 10.0)
-    dt = 1e-3
-    x0 = np.array([0.5, 1.7, 0.0, 0.0, 0.0, 0.0])
-    repeats = repeats or (1 if quick else 3)
+    # Samples a rollout publishes: every `every`-th from the first, and the last.
+    published = len(set(range(0, t.size, every)) | {t.size - 1})
     rows = []
     with RosSession() as ros:
         reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
@@ -381,25 +367,35 @@ def simulator_speed(quick: bool = False, duration: float = None, repeats: int = 
                                      lambda d: counter.__setitem__(0, counter[0] + 1),
                                      reliable, raw=True)
         pub = ros.node.create_publisher(JointTrajectory, 'torque_profile', reliable)
-        ros.start('mtc_planner.ros.arm_sim', real_time=False, rate=1000.0)
+        ros.start('mtc_planner.ros.arm_sim', real_time=False,
+                  rate=float(round(1.0 / (t[1] - t[0]), 6)), **{'fast.joint_states_every': every})
         client = ros.node.create_client(ResetArm, 'reset')
         ros.spin_until(lambda: client.service_is_ready() and pub.get_subscription_count() > 0
-                       and ros.node.count_publishers('rollout_status') > 0, 'arm_sim_node',
+                       and ros.node.count_publishers('rollout_status') > 0
+                       and ros.node.count_publishers('joint_states') > 0, 'arm_sim_node',
                        timeout=_STARTUP_TIMEOUT)
-        t, z = _profile_torques(duration, dt)
-        expect = simulate(Arm(), x0, t, z, dt=dt).states
         for k in range(repeats):
             request = ResetArm.Request(position=x0[:2].tolist(), velocity=[0.0, 0.0],
                                        effort=[0.0, 0.0])
-            future = client.call_async(request)
-            ros.spin_until(future.done, 'the reset')
+            # A reset is idempotent: it is repeated in case a request or its answer is lost
+            # to a service that has only just matched (seen once in ten sessions here).
+            for attempt in range(_RESET_ATTEMPTS):
+                future = client.call_async(request)
+                try:
+                    ros.spin_until(future.done, 'the reset', timeout=_TIMEOUT / _RESET_ATTEMPTS)
+                    break
+                except TimeoutError:
+                    if attempt == _RESET_ATTEMPTS - 1:
+                        raise
             rid = f'bench-{k}'
-            msg = convert.joint_trajectory_msg(t, z=z, frame_id=rid)
+            # Serialised beforehand, as the learning controller does: rclpy's conversion of a
+            # 10,000-point JointTrajectory message alone takes about 50 ms.
+            data = convert.encode_joint_trajectory(t, z=z, frame_id=rid)
             before = counter[0]
             start = time.perf_counter()
-            pub.publish(msg)
+            pub.publish(data)
             ros.spin_until(lambda: rid in statuses and rid in executed,
-                           'the rollout status', timeout=_TIMEOUT + duration)
+                           'the rollout status', timeout=_TIMEOUT + t[-1])
             wall = statuses[rid][0] - start
             status = statuses[rid][1]
             traj = executed[rid]
@@ -407,18 +403,72 @@ def simulator_speed(quick: bool = False, duration: float = None, repeats: int = 
             error = float(np.max(np.abs(states - expect))) if states.shape == expect.shape \
                 else float('inf')
             rows.append({'wall_s': wall, 'samples': int(status.samples),
-                         'received': counter[0] - before, 'state_error': error,
+                         'expected_samples': published, 'received': counter[0] - before,
+                         'state_error': error,
                          'done': status.status == RolloutStatus.STATUS_DONE})
+    return rows
+
+
+def _speed(duration, rows) -> dict:
     walls = [r['wall_s'] for r in rows]
     wall = float(np.median(walls))
-    # The core plant alone (no ROS, no publishing), in blocks of the node's default size,
-    # separates the integrator's own speed from the node's.
-    core = _core_plant_speed(x0, t, z, dt, block=20)
-    return {'rate_hz': 1.0 / dt, 'simulated_s': duration, 'wall_s': wall,
-            'wall_min_s': float(min(walls)), 'wall_max_s': float(max(walls)),
-            'real_time_factor': duration / wall, 'runs': rows, 'core_plant': core,
+    return {'wall_s': wall, 'wall_min_s': float(min(walls)), 'wall_max_s': float(max(walls)),
+            'real_time_factor': duration / wall, 'runs': rows,
             'correct': all(r['done'] and r['state_error'] <= 1e-9 and
-                           r['samples'] == t.size for r in rows)}
+                           r['samples'] == r['expected_samples'] for r in rows)}
+
+
+def simulator_speed(quick: bool = False, duration: float = None, repeats: int = None) -> dict:
+    """
+    Return the simulator's real-time factor as fast as possible at 1 kHz, with publishing.
+
+    Two settings, each on a node of its own: the default (joint_states for every step) and
+    ``fast.joint_states_every`` = 10 (every 10th sample of a rollout and its last; the
+    executed_trajectory record keeps every step). hand_position and /clock go out every 20
+    steps in both (``fast.aux_every``). This process subscribes to joint_states (reliable),
+    as a recorder or a learning controller would.
+
+    Parameters
+    ----------
+    quick : bool
+        One profile of 2 s instead of three of 10 s.
+    duration, repeats : optional
+        Override the profile length (s) and the number of profiles played.
+
+    Returns
+    -------
+    dict
+        The default setting at the top level: ``simulated_s``, ``wall_s`` (median of the
+        runs, publishing the profile to its rollout_status), ``wall_min_s``, ``wall_max_s``,
+        ``real_time_factor``, ``runs`` (each with ``samples``: joint_states the node reports
+        published, ``expected_samples``, ``received``: joint_states this process received,
+        and ``state_error``), ``correct`` (every run done, its executed states equal to the
+        core plant's simulation of the profile to 1e-9, and as many samples as the setting
+        publishes); ``decimated``: the same for ``fast.joint_states_every`` (with
+        ``joint_states_every``); ``joint_states_publish_us``: the wall time one more
+        joint_states message costs (the difference of the two medians over the difference
+        of their sample counts); ``core_plant``: the core plant's own speed in this process,
+        without ROS, with a cProfile of it.
+
+    """
+    duration = duration or (2.0 if quick else 10.0)
+    dt = 1e-3
+    x0 = np.array([0.5, 1.7, 0.0, 0.0, 0.0, 0.0])
+    repeats = repeats or (1 if quick else 3)
+    t, z = _profile_torques(duration, dt)
+    expect = simulate(Arm(), x0, t, z, dt=dt).states
+    every_step = _speed(duration, _simulator_runs(t, z, x0, expect, repeats, 1))
+    decimated = _speed(duration, _simulator_runs(t, z, x0, expect, repeats, _SIM_FAST_EVERY))
+    decimated['joint_states_every'] = _SIM_FAST_EVERY
+    extra = every_step['runs'][0]['expected_samples'] - decimated['runs'][0]['expected_samples']
+    # The core plant alone (no ROS, no publishing), in blocks of the node's fast default size,
+    # separates the integrator's own speed from the node's.
+    core = _core_plant_speed(x0, t, z, dt, block=200)
+    return {'rate_hz': 1.0 / dt, 'simulated_s': duration, **every_step,
+            'joint_states_every': 1, 'decimated': decimated,
+            'joint_states_publish_us': (every_step['wall_s'] - decimated['wall_s']) / extra * 1e6,
+            'core_plant': core,
+            'correct': every_step['correct'] and decimated['correct']}
 
 
 def learning_over_ros(quick: bool = False) -> dict:

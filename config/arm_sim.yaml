@@ -7,8 +7,10 @@
   ros__parameters:
     rate: 1000.0               # Hz, RK4 step and publishing rate
     real_time: true            # true: real time; false: as fast as possible, when commanded
-    block_steps: 20            # steps integrated and published together (real time: command lag)
+    block_steps: 20            # real time: steps integrated and published together (command lag)
     fast:
+      block_steps: 200         # as fast as possible: steps integrated and published together
+      joint_states_every: 1    # as fast as possible: joint_states every k-th sample of a rollout
       aux_every: 20            # steps; as fast as possible: hand_position and /clock every k-th step
     idle_publish_rate: 20.0    # Hz, as fast as possible: re-publishing an idle arm's state
     initial_position: [0.5, 1.7]   # rad, shoulder and elbow at start (at rest, holding torque)

@@ -300,3 +300,45 @@ def test_lifecycle_and_real_time(tmp_path):
         assert other.proc.stop(timeout=2.0) == 0, other.proc.describe()
     finally:
         other.close()
+
+
+def test_every_kth_joint_state_as_fast_as_possible(tmp_path):
+    """With fast.joint_states_every = 7: rollout samples 0, 7, 14, ... and the last one."""
+    every = 7
+    other = Sim(tmp_path, 'decimated_sim', namespace='/dec', real_time=False,
+                **{'fast.joint_states_every': every, 'fast.block_steps': 50})
+    try:
+        other.wait_active()
+        t = np.arange(0, 1.0001, 1e-3)  # 1001 samples: the last, 1000, is no multiple of 7
+        z = 0.05 * np.column_stack([np.sin(2 * np.pi * t), np.sin(np.pi * t) ** 2])
+        assert other.reset((0.5, 1.7), (0.0, 0.0), z[0]).success
+        status = other.play('decimated', t, z)
+        assert status.status == RolloutStatus.STATUS_DONE, status.message
+        executed = other.executed_of('decimated')
+        assert executed.t.size == t.size  # the record keeps every step
+        wanted = sorted(set(range(0, t.size, every)) | {t.size - 1})
+        assert status.samples == len(wanted)
+        streamed = other.graph.spin_until(
+            lambda: (lambda got: got if len(got) >= status.samples else None)(
+                other.states_of('decimated')), 'the rollout\'s joint_states')
+        assert len(streamed) == status.samples
+        stamps = np.array([_stamp_ns(m) for m in streamed])
+        assert ((stamps - stamps[0]) // 1_000_000).tolist() == wanted
+        assert np.array_equal(np.array([m.position for m in streamed]),
+                              executed.positions[wanted])
+        # An aborted rollout still ends its stream with the last valid state.
+        ramp = np.outer(t / t[-1], [1000.0, 0.0])
+        assert other.reset((0.5, 1.7), (0.0, 0.0), (0.0, 0.0)).success
+        aborted = other.play('decimated-abort', t, ramp)
+        assert aborted.status == RolloutStatus.STATUS_ABORTED, aborted.message
+        record = other.executed_of('decimated-abort')
+        last = record.t.size - 1
+        wanted = sorted(set(range(0, last + 1, every)) | {last})
+        assert aborted.samples == len(wanted)
+        streamed = other.graph.spin_until(
+            lambda: (lambda got: got if len(got) >= aborted.samples else None)(
+                other.states_of('decimated-abort')), 'the aborted rollout\'s joint_states')
+        assert np.array_equal(streamed[-1].effort, record.effort[-1])
+        assert other.proc.stop(timeout=2.0) == 0, other.proc.describe()
+    finally:
+        other.close()

@@ -12,7 +12,8 @@ Interface (names relative to the node's namespace):
 - publishes ``joint_states`` (sensor_msgs/JointState: position rad, velocity rad/s, effort =
   actuator torque z N m), ``hand_position`` (geometry_msgs/PointStamped, m) and ``/clock``
   (rosgraph_msgs/Clock) at every integration step (as fast as possible, hand_position and
-  /clock every ``fast.aux_every`` steps), stamped with simulation time; the
+  /clock every ``fast.aux_every`` steps, and joint_states every ``fast.joint_states_every``
+  steps of a rollout, 1 by default), stamped with simulation time; the
   header.frame_id of joint_states and hand_position is the id of the rollout being played
   (empty otherwise);
 - subscribes ``torque_profile`` (trajectory_msgs/JointTrajectory): a whole feed-forward
@@ -34,7 +35,8 @@ Interface (names relative to the node's namespace):
 
 The protocol for a learning controller: call ``reset``, publish a profile with a fresh
 rollout id, then read either the ``joint_states`` whose header.frame_id is that id (one per
-step, the first at the initial state; empty frame_id when no rollout plays) or, robust to
+step, the first at the initial state, or every ``fast.joint_states_every``-th; empty
+frame_id when no rollout plays) or, robust to
 any message loss, the single ``executed_trajectory`` with that id; ``rollout_status`` with the
 id says how it ended and how many joint_states it published.
 
@@ -42,9 +44,22 @@ Timing (parameter ``real_time``): in real time the arm is integrated continuousl
 sample is published at its wall time. Otherwise the simulation runs only when commanded, as
 fast as it can: a profile is played at once, each setpoint advances the arm by one step, and
 an idle arm is re-published ``idle_publish_rate`` times a second with its unchanged stamp.
-Samples are integrated in blocks of ``block_steps`` steps and serialised in bulk
-(:class:`~mtc_planner.ros.convert.JointStateEncoder`), so publishing costs one
-``publish(bytes)`` per message.
+Samples are integrated in blocks of ``block_steps`` steps (as fast as possible,
+``fast.block_steps``) and serialised in bulk
+(:class:`~mtc_planner.ros.convert.JointStateEncoder`), so publishing costs one raw publish
+of bytes per message.
+
+Speed as fast as possible (1 kHz, measured by ``bench/ros_bench.py:simulator_speed`` on two
+shared cores): the plant and the serialisation cost about 2 us a step, but one joint_states
+publish to a matched reliable subscriber in another process costs 10 to 40 us in Fast DDS
+(2 to 5 us with none), so publishing every step caps the node near 30 to 50 times real
+time. ``fast.joint_states_every`` = k > 1 publishes only every k-th sample of a rollout
+(from its first, and always its last), which lifts it beyond 100 times real time; the
+rollout's full-resolution record is its ``executed_trajectory``, and ``rollout_status``
+counts the samples actually published. No subscriber keeps up with the every-step stream
+as fast as possible anyway (a Python subscriber receives a few per cent of it); consumers
+that need every state should read ``executed_trajectory`` (the learning controller's
+``measurement: executed_trajectory``). In real time every sample is published.
 
 Lifecycle: ``on_configure`` reads the parameters and creates the publishers, subscriptions and
 the service; ``on_activate`` starts the simulation thread; ``on_deactivate`` stops it;
@@ -99,8 +114,14 @@ PARAMETERS = [
               low=1.0, high=100_000.0),
     ParamSpec('real_time', True, 'run in real time (true) or as fast as possible when '
               'commanded (false)'),
-    ParamSpec('block_steps', 20, 'steps integrated and serialised together; in real time '
+    ParamSpec('block_steps', 20, 'real time: steps integrated and serialised together, '
               'also the lag of a command, in steps', low=1, high=100_000),
+    ParamSpec('fast.block_steps', 200, 'as fast as possible: steps integrated and serialised '
+              'together (a command waits for the block in progress)', low=1, high=100_000),
+    ParamSpec('fast.joint_states_every', 1, 'as fast as possible: publish joint_states for '
+              'every k-th sample of a rollout only (its first and last always; its '
+              'executed_trajectory has every step); in real time every step',
+              low=1, high=100_000),
     ParamSpec('fast.aux_every', 20, 'as fast as possible: publish hand_position and /clock '
               'for every k-th step only (joint_states always every step); in real time both '
               'go out every step', low=1, high=100_000),
@@ -140,6 +161,10 @@ class SimConfig:
         Integration step, ns.
     real_time : bool
     block_steps : int
+        Steps a block: ``block_steps`` in real time, ``fast.block_steps`` otherwise.
+    joint_states_every : int
+        As fast as possible: joint_states go out for every k-th sample of a rollout (and its
+        last).
     aux_every : int
         As fast as possible: hand_position and /clock go out every `aux_every` steps.
     idle_period : float
@@ -157,6 +182,7 @@ class SimConfig:
     dt_ns: int
     real_time: bool
     block_steps: int
+    joint_states_every: int
     aux_every: int
     idle_period: float
     arm: Arm
@@ -209,8 +235,10 @@ def config_from_values(vals):
         raise ValueError(f'initial_position {q0.tolist()} needs a holding torque '
                          f'{z0.tolist()} N m beyond limits.torque')
     dt_ns = int(round(_NS_PER_S / float(vals['rate'])))
-    return SimConfig(dt_ns=dt_ns, real_time=bool(vals['real_time']),
-                     block_steps=int(vals['block_steps']),
+    real_time = bool(vals['real_time'])
+    return SimConfig(dt_ns=dt_ns, real_time=real_time,
+                     block_steps=int(vals['block_steps' if real_time else 'fast.block_steps']),
+                     joint_states_every=1 if real_time else int(vals['fast.joint_states_every']),
                      aux_every=int(vals['fast.aux_every']),
                      idle_period=1.0 / float(vals['idle_publish_rate']), arm=arm,
                      x0=np.concatenate([q0, np.zeros(2), z0]), limits=limits,
@@ -549,8 +577,16 @@ class ArmSimNode(LifecycleNode):
             self._x = valid[-1].copy()
             self._t_ns = int(stamps[-1])
             rollout.states.append(valid)
-            self._publish_block(valid, stamps, rollout.id)
-            rollout.published += valid.shape[0]
+            # Samples k0 + 1 ... of the rollout; its last one (the end or the last valid
+            # state) is always published, so a reader sees where the arm stopped.
+            rows = np.arange(valid.shape[0])
+            ends = not res.success or k0 + valid.shape[0] == rollout.t_ns.size - 1
+            if cfg.joint_states_every > 1:
+                keep = (k0 + 1 + rows) % cfg.joint_states_every == 0
+                keep[-1] |= ends
+                rows = rows[keep]
+            self._publish_block(valid, stamps, rollout.id, rows)
+            rollout.published += rows.size
         rollout.k = k0 + valid.shape[0]
         if not res.success:
             self._halted = res.message
@@ -605,42 +641,53 @@ class ArmSimNode(LifecycleNode):
             self._encoders[frame_id] = enc
         return enc
 
-    def _publish_block(self, states, stamps_ns, frame_id):
+    def _publish_block(self, states, stamps_ns, frame_id, js_rows=None):
         """
-        Publish joint_states, hand_position and clock for each state (m, 6).
+        Publish joint_states, hand_position and clock for states (m, 6).
 
-        As fast as possible, three rclpy publishes per 1 ms step would cap the node near 45x
-        real time; every sample of joint_states is kept (the learning controller and the
-        recorder's sequence check need them) while hand_position and /clock, derived or
-        pacing data, go out every ``fast.aux_every`` steps and for single-state blocks.
+        joint_states go out for the rows `js_rows` (default all). As fast as possible,
+        hand_position and /clock, derived or pacing data, go out every ``fast.aux_every``
+        steps and for single-state blocks. The messages are published through the
+        publishers' handles, one guard for the block: ``LifecyclePublisher.publish`` costs
+        1.5 to 3 us more a message (its enabled check, the handle guard and the type test),
+        and the thread runs only while the node is active.
         """
         cfg = self._active_config
         stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
         sec = (stamps_ns // _NS_PER_S).astype(np.int32)
         nanosec = (stamps_ns % _NS_PER_S).astype(np.uint32)
         js_enc, hand_enc, clock_enc = self._encoders_for(frame_id)
-        js = js_enc.encode_block(sec, nanosec, states[:, :2], states[:, 2:4], states[:, 4:])
+        if js_rows is None:
+            js_rows = np.arange(len(states))
+        js = js_enc.encode_block(sec[js_rows], nanosec[js_rows], states[js_rows, :2],
+                                 states[js_rows, 2:4], states[js_rows, 4:])
         pace = cfg.real_time
         if pace or cfg.aux_every == 1 or len(states) == 1:
             aux = np.arange(len(states))
         else:
             aux = np.flatnonzero((stamps_ns // cfg.dt_ns) % cfg.aux_every == 0)
+        js_at = dict(zip(js_rows.tolist(), js))
+        aux_at = {}
         if aux.size:
             hand = hand_enc.encode_block(sec[aux], nanosec[aux],
                                          cfg.arm.forward_kinematics(states[aux, :2]))
             clock = clock_enc.encode_block(sec[aux], nanosec[aux])
-        aux_at = dict(zip(aux.tolist(), range(len(aux))))
-        publish_js, publish_hand, publish_clock = (self._js_pub.publish,
-                                                   self._hand_pub.publish,
-                                                   self._clock_pub.publish)
-        for k in range(len(js)):
-            if pace:
-                self._pace(int(stamps_ns[k]))
-            publish_js(js[k])
-            j = aux_at.get(k)
-            if j is not None:
-                publish_hand(hand[j])
-                publish_clock(clock[j])
+            aux_at = dict(zip(aux.tolist(), zip(hand, clock)))
+        if not self._js_pub.is_activated:
+            return
+        handles = (self._js_pub.handle, self._hand_pub.handle, self._clock_pub.handle)
+        publish_js, publish_hand, publish_clock = (h.publish_raw for h in handles)
+        with handles[0], handles[1], handles[2]:
+            for k in sorted(js_at.keys() | aux_at.keys()):
+                if pace:
+                    self._pace(int(stamps_ns[k]))
+                message = js_at.get(k)
+                if message is not None:
+                    publish_js(message)
+                pair = aux_at.get(k)
+                if pair is not None:
+                    publish_hand(pair[0])
+                    publish_clock(pair[1])
 
     def _pace(self, stamp_ns):
         """Sleep until the wall time of simulation time `stamp_ns` (real-time mode)."""
