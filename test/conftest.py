@@ -8,6 +8,7 @@ every subprocess a test starts inherits it.
 """
 
 import os
+from pathlib import Path
 import random
 
 import numpy as np
@@ -18,6 +19,10 @@ from mtc_planner.ros.dds_env import clean_stale_shm, local_ros_env
 # A domain per test session keeps parallel runs on this machine (other developers, CI) apart.
 # ROS_DOMAIN_ID set by the caller (the Makefile draws one) is kept.
 os.environ.update(local_ros_env(rng=random.Random()))
+# Discovery within a fraction of a second instead of up to 3 s (why: fastdds_profile.xml).
+# A profile chosen by the caller is kept.
+os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE',
+                      str(Path(__file__).with_name('fastdds_profile.xml')))
 
 
 @pytest.fixture(autouse=True)

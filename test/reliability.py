@@ -11,6 +11,7 @@ milliseconds; :func:`check_outcome` is the contract every answer meets: either a
 trajectory that meets the boundary conditions, or "not converged" with finite numbers.
 """
 
+import functools
 import math
 import re
 
@@ -82,6 +83,10 @@ def request(request_id='r', model='min-jerk', start=(-0.175, 0.3), goal=(0.075, 
 _WILD = st.sampled_from([math.nan, math.inf, -math.inf, 1e300, -1e300, 0.0, -1.0, 1e-300])
 
 
+# Strategies are built once per set of arguments: building one validates its arguments, which
+# costs more than drawing from it, and the strategies below are drawn from a dozen times for
+# every request.
+@functools.lru_cache(maxsize=None)
 def _number(low, high, wild_share):
     """Floats in [low, high], and with probability about `wild_share` a wild value."""
     normal = st.floats(low, high, allow_nan=False, allow_infinity=False)
@@ -90,18 +95,52 @@ def _number(low, high, wild_share):
     return st.one_of(*[normal] * max(1, round(1 / wild_share) - 1), _WILD)
 
 
+_KIND = st.sampled_from(['in'] * 8 + ['out', 'wild'])
+_UNIT = st.floats(-1.0, 1.0)
+_ANGLE = st.floats(-math.pi, math.pi)
+_RADIUS_OUT = st.one_of(st.floats(0.0, REACH[0] * 0.99), st.floats(REACH[1] * 1.01, 5))
+_RADIUS_IN = st.floats(REACH[0] * 1.3, REACH[1] * 0.95)
+
+
+@functools.lru_cache(maxsize=None)
+def _hand_point(wild_share):
+    """Return the strategy of :func:`_hand_points`, wild when `wild_share` is not zero."""
+    return _hand_points(bool(wild_share))
+
+
 @st.composite
-def _hand_point(draw, wild_share):
+def _hand_points(draw, wild):
     """Draw a hand position, m: mostly inside the workspace, sometimes outside or not finite."""
-    kind = draw(st.sampled_from(['in'] * 8 + ['out', 'wild']) if wild_share else st.just('in'))
+    kind = draw(_KIND) if wild else 'in'
     if kind == 'wild':
-        return (draw(_WILD), draw(st.floats(-1.0, 1.0)))
-    angle = draw(st.floats(-math.pi, math.pi))
-    if kind == 'out':
-        radius = draw(st.one_of(st.floats(0.0, REACH[0] * 0.99), st.floats(REACH[1] * 1.01, 5)))
-    else:
-        radius = draw(st.floats(REACH[0] * 1.3, REACH[1] * 0.95))
+        return (draw(_WILD), draw(_UNIT))
+    angle = draw(_ANGLE)
+    radius = draw(_RADIUS_OUT if kind == 'out' else _RADIUS_IN)
     return (radius * math.cos(angle), radius * math.sin(angle))
+
+
+_SHARE = st.floats(0.0, 1.0)
+_TORQUE_CHANGE_MODELS = st.sampled_from(['min-torque-change', ''])
+_BAD_MODELS = st.sampled_from(['min-snap', 'MIN-JERK', ' min-jerk'])
+_ID = st.integers(0, 2**62)
+_GRAVITY = st.sampled_from([(0.0, 0.0), (0.0, 9.81)])
+_ELBOW = st.sampled_from(['', 'positive', 'negative'])
+_TORQUE_CHANGE_PERIOD = st.sampled_from([0.0, 2e-3, 5e-3])
+_ARM_FIELD = st.sampled_from(['mass', 'length', 'com', 'inertia', 'viscosity'])
+_ARM_VALUE = st.one_of(st.lists(_WILD, min_size=2, max_size=2),
+                       st.lists(st.floats(0.01, 1.0), min_size=1, max_size=3))
+
+
+@functools.lru_cache(maxsize=None)
+def _or_zero(low, high, wild_share):
+    """Zero (the field's default), or a float as drawn by :func:`_number`."""
+    return st.one_of(st.just(0.0), _number(low, high, wild_share))
+
+
+@functools.lru_cache(maxsize=None)
+def _via_points(wild_share, max_via):
+    """Return the strategy of up to `max_via` via points (:func:`_hand_point`)."""
+    return st.lists(_hand_point(wild_share), max_size=max_via)
 
 
 @st.composite
@@ -123,38 +162,35 @@ def requests(draw, torque_change_share=0.1, wild_share=0.15, max_via=2):
         Most via points of a minimum-jerk request.
 
     """
-    roll = draw(st.floats(0.0, 1.0))
+    roll = draw(_SHARE)
     if roll < torque_change_share:
         # Empty: the planner's default model, min-torque-change.
-        model = draw(st.sampled_from(['min-torque-change', '']))
+        model = draw(_TORQUE_CHANGE_MODELS)
     elif wild_share and roll > 0.98:
-        model = draw(st.sampled_from(['min-snap', 'MIN-JERK', ' min-jerk']))
+        model = draw(_BAD_MODELS)
     else:
         model = 'min-jerk'
     torque_change = model in ('min-torque-change', '')
     start = draw(_hand_point(wild_share))
     goal = draw(_hand_point(wild_share))
     duration = draw(_number(0.3, 1.5, wild_share))
-    fields = {'request_id': f'h-{draw(st.integers(0, 2**62))}'}
+    fields = {'request_id': f'h-{draw(_ID)}'}
     via = []
     if not torque_change:
-        via = draw(st.lists(_hand_point(wild_share), max_size=max_via))
-        fields['sample_period'] = draw(st.one_of(
-            st.just(0.0), _number(1e-3, 2e-2, wild_share)))
-        fields['spring_stiffness'] = draw(st.one_of(st.just(0.0), _number(0.0, 100.0,
-                                                                          wild_share)))
+        via = draw(_via_points(wild_share, max_via))
+        fields['sample_period'] = draw(_or_zero(1e-3, 2e-2, wild_share))
+        fields['spring_stiffness'] = draw(_or_zero(0.0, 100.0, wild_share))
         anchor = draw(_hand_point(wild_share))
-        gravity = draw(st.sampled_from([(0.0, 0.0), (0.0, 9.81)]))
-        fields['payload_mass'] = draw(st.one_of(st.just(0.0), _number(0.0, 1.0, wild_share)))
-        fields['elbow'] = draw(st.sampled_from(['', 'positive', 'negative']))
+        gravity = draw(_GRAVITY)
+        fields['payload_mass'] = draw(_or_zero(0.0, 1.0, wild_share))
+        fields['elbow'] = draw(_ELBOW)
     else:
         anchor, gravity = (0.0, 0.0), (0.0, 0.0)
-        fields['sample_period'] = draw(st.sampled_from([0.0, 2e-3, 5e-3]))
+        fields['sample_period'] = draw(_TORQUE_CHANGE_PERIOD)
     arm = None
-    if wild_share and draw(st.floats(0.0, 1.0)) < wild_share:
-        name = draw(st.sampled_from(['mass', 'length', 'com', 'inertia', 'viscosity']))
-        value = draw(st.one_of(st.lists(_WILD, min_size=2, max_size=2),
-                               st.lists(st.floats(0.01, 1.0), min_size=1, max_size=3)))
+    if wild_share and draw(_SHARE) < wild_share:
+        name = draw(_ARM_FIELD)
+        value = draw(_ARM_VALUE)
         arm = arm_fields(**{name: value})
     return request(model=model, start=start, goal=goal, duration=duration, via=via, arm=arm,
                    gravity=gravity, anchor=anchor, **fields)

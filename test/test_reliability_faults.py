@@ -9,6 +9,10 @@ test_ros_planner.py through the node); the recorder killed with SIGKILL leaves a
 reads back, losing at most the open chunk (test_bag_recorder.py); ``mtc-demo`` interrupted
 while its children start (test_ros_demo.py, which this module complements with an interrupt
 in the middle of a run, checked on the process table rather than on the demo's own summary).
+
+``mtc-request`` runs as its ``main`` in the test process: the same code as the console
+script, without a new interpreter's start-up (about 2 s, most of it imports) for each of its
+three runs.
 """
 
 import json
@@ -24,6 +28,7 @@ from mtc_planner_msgs.srv import ComputePlan
 import pytest
 from sensor_msgs.msg import JointState
 
+from mtc_planner.cli import request as request_cli
 from mtc_planner.ros import dds_env
 from reliability import request
 
@@ -35,11 +40,12 @@ MOVE = ['--model', 'min-jerk', '--start', '-0.175', '0.3', '--goal', '0.075', '0
         '--duration', '0.6']
 
 
-def _mtc_request(env, out, request_id, timeout):
-    return subprocess.run(
-        [sys.executable, '-m', 'mtc_planner.cli.request', *MOVE, '--request-id', request_id,
-         '--timeout', str(timeout), '--output', str(out)],
-        env=env, capture_output=True, text=True, timeout=timeout + 120)
+def _mtc_request(capsys, out, request_id, timeout):
+    """Run mtc-request's main in this process; return its exit status and what it printed."""
+    capsys.readouterr()
+    code = request_cli.main([*MOVE, '--request-id', request_id, '--timeout', str(timeout),
+                             '--output', str(out)])
+    return code, capsys.readouterr()
 
 
 def _start_planner(ros_processes, ros_graph):
@@ -51,19 +57,18 @@ def _start_planner(ros_processes, ros_graph):
 
 
 @pytest.mark.slow
-def test_planner_killed_and_restarted(ros_processes, ros_graph, tmp_path):
+def test_planner_killed_and_restarted(ros_processes, ros_graph, tmp_path, capsys):
     """While the planner is down, mtc-request reports no answer; the new planner answers."""
-    env = ros_processes.env
     first = _start_planner(ros_processes, ros_graph)
-    before = _mtc_request(env, tmp_path / 'before.json', 'before', 60)
-    assert before.returncode == 0, before.stderr
+    code, printed = _mtc_request(capsys, tmp_path / 'before.json', 'before', 60)
+    assert code == 0, printed.err
     first.kill()
-    down = _mtc_request(env, tmp_path / 'down.json', 'while-down', 3)
-    assert down.returncode == 5, down.stdout + down.stderr  # EXIT_TIMEOUT
+    code, printed = _mtc_request(capsys, tmp_path / 'down.json', 'while-down', 2)
+    assert code == request_cli.EXIT_TIMEOUT, printed.out + printed.err
     assert not (tmp_path / 'down.json').exists()
     second = _start_planner(ros_processes, ros_graph)
-    after = _mtc_request(env, tmp_path / 'after.json', 'after-restart', 60)
-    assert after.returncode == 0, after.stderr
+    code, printed = _mtc_request(capsys, tmp_path / 'after.json', 'after-restart', 60)
+    assert code == 0, printed.err
     answer = json.loads((tmp_path / 'after.json').read_text())
     assert answer['request_id'] == 'after-restart' and answer['status'] == 0
     assert second.running() and 'while-down' not in second.output()
@@ -76,9 +81,9 @@ def test_unwritable_recording_leaves_the_other_nodes_running(
     recorder = ros_processes.start(ros_processes.module(
         'mtc_planner.ros.recorder', output_dir=str(blocker / 'bags'), status_period=0.05),
         name='recorder')
-    planner = _start_planner(ros_processes, ros_graph)
     sim = ros_processes.start(ros_processes.module('mtc_planner.ros.arm_sim', real_time=False),
                               name='arm_sim')
+    planner = _start_planner(ros_processes, ros_graph)
     status = ros_graph.wait_for_message(RecorderStatus, 'recorder_status',
                                         lambda s: s.state == s.STATE_ERROR)
     assert str(blocker) in status.message
