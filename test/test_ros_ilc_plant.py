@@ -43,14 +43,15 @@ REST = np.array([0.5, 1.7, 0.0, 0.0, 0.0, 0.0])
 class Plants:
     """A simulator process and, in this process, a lifecycle node with one plant per mode."""
 
-    def __init__(self, root):
+    def __init__(self, root, namespace='/plant', sim_params=()):
         self.group = ProcessGroup(root, local_ros_env())
         self.sim = self.group.start(self.group.module(
-            'mtc_planner.ros.arm_sim', '--ros-args', '-r', '__ns:=/plant', real_time=False),
+            'mtc_planner.ros.arm_sim', '--ros-args', '-r', f'__ns:={namespace}',
+            *(arg for p in sim_params for arg in ('-p', p)), real_time=False),
             name='arm_sim')
         self.context = Context()
         rclpy.init(context=self.context)
-        self.node = LifecycleNode('plant_test', namespace='/plant', context=self.context)
+        self.node = LifecycleNode('plant_test', namespace=namespace, context=self.context)
         self.plants = {m: SimulatorPlant(self.node, TIMEOUT, 20_000, m) for m in MEASUREMENTS}
         for measurement, plant in self.plants.items():
             # Rollout ids must differ between the plants that share the simulator.
@@ -129,6 +130,29 @@ def test_lost_joint_states_are_taken_from_the_rollout_record(plants, monkeypatch
     measured = plant.rollout(x0, t, z)
     np.testing.assert_array_equal(measured, complete)
     assert plant.filled >= t.size // 10
+    assert plant.lost == plant.filled
+
+
+def test_a_simulator_streaming_every_kth_sample_is_completed_from_its_record(tmp_path):
+    # fast.joint_states_every = 7: the samples not streamed come from the record, and none
+    # of them counts as lost.
+    plants = Plants(tmp_path, namespace='/plant_every_7',
+                    sim_params=['fast.joint_states_every:=7'])
+    try:
+        for plant in plants.plants.values():
+            plant.wait_ready(TIMEOUT, REST)
+        x0, t, z = _min_jerk()
+        streamed = plants.plants['joint_states']
+        measured = streamed.rollout(x0, t, z)
+        np.testing.assert_array_equal(measured, plants.plants['executed_trajectory'].rollout(
+            x0, t, z))
+        np.testing.assert_allclose(measured, ModelPlant(Arm()).rollout(x0, t, z), rtol=0.0,
+                                   atol=1e-12)
+        published = len(range(0, t.size, 7)) + ((t.size - 1) % 7 != 0)
+        assert streamed.filled == t.size - published
+        assert streamed.lost == 0
+    finally:
+        plants.close()
 
 
 @pytest.mark.parametrize('measurement', MEASUREMENTS)

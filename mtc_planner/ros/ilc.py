@@ -401,7 +401,9 @@ class SimulatorPlant:
     message on this machine's class of CPU). With joint_states, the record is read too and
     stands in for samples lost on the way: once the status and the record are in and the
     stream has passed the rollout's last sample, the missing states are taken from the record
-    (a warning and ``filled`` say how many).
+    (``filled`` says how many, ``lost`` how many of them the simulator published, with a
+    warning; a simulator publishing every k-th sample, ``fast.joint_states_every``, leaves
+    the others to the record without a loss).
 
     Parameters
     ----------
@@ -439,6 +441,8 @@ class SimulatorPlant:
         self.prefix = 'rollout'
         #: States of the last rollout taken from its record instead of joint_states.
         self.filled = 0
+        #: Of those, samples the simulator published that did not arrive.
+        self.lost = 0
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._reset = node.create_client(ResetArm, 'reset')
         self._profile_pub = node.create_lifecycle_publisher(JointTrajectory, 'torque_profile',
@@ -614,11 +618,16 @@ class SimulatorPlant:
                              self.timeout, rollout_id)
         rows = current.rows_by_offset()
         self.filled = current.filled
-        if current.filled:
+        # Samples the simulator published but this node did not receive; a simulator that
+        # publishes every k-th sample (fast.joint_states_every) leaves the others to its
+        # record by design, which is not a loss.
+        lost = current.status.samples - len(current.samples)
+        self.lost = max(lost, 0) if current.measurement == 'joint_states' else 0
+        if self.lost:
             self._node.get_logger().warn(
-                f'rollout {rollout_id}: {current.filled} of {current.status.samples} '
-                'joint_states not received by the end of the rollout; taken from its '
-                'executed_trajectory record')
+                f'rollout {rollout_id}: {self.lost} of {current.status.samples} published '
+                'joint_states not received by the end of the rollout; the missing sample '
+                'times are taken from its executed_trajectory record')
         wanted = np.round((t - t[0]) * _NS_PER_S).astype(np.int64).tolist()
         missing = [k for k, offset in enumerate(wanted) if offset not in rows]
         if missing:
