@@ -171,14 +171,23 @@ def _simulator(res) -> list:
     if 'error' in sim or not sim:
         return ['### 4. Simulator', '', 'Not measured (see the results).', '']
     core = sim.get('core_plant', {})
-    return ['### 4. Simulator', '',
-            f"`arm_sim_node` as fast as possible at {_num(sim.get('rate_hz'))} Hz, publishing "
-            f"joint_states, hand_position and clock every step: {_num(sim.get('simulated_s'))} "
+    dec = sim.get('decimated', {})
+    text = (f"`arm_sim_node` as fast as possible at {_num(sim.get('rate_hz'))} Hz, publishing "
+            f"joint_states every step (hand_position and /clock every `fast.aux_every`) to "
+            f"a reliable subscriber in this process: {_num(sim.get('simulated_s'))} "
             f"s simulated in {_num(sim.get('wall_s'))} s (median of {len(sim.get('runs', []))}"
             f"; {_num(sim.get('wall_min_s'))}-{_num(sim.get('wall_max_s'))} s), "
-            f"**{_num(sim.get('real_time_factor'))} x real time**; the core plant alone "
-            f"in process: {_num(core.get('real_time_factor'))} x. Executed states equal the "
-            f"core plant's: {'yes' if sim.get('correct') else 'NO'}.", '']
+            f"**{_num(sim.get('real_time_factor'))} x real time**")
+    if dec:
+        text += (f"; with `fast.joint_states_every:={dec.get('joint_states_every')}` "
+                 f"(every {dec.get('joint_states_every')}th sample streamed, the rollout's "
+                 f"executed_trajectory whole): {_num(dec.get('wall_s'))} s, "
+                 f"**{_num(dec.get('real_time_factor'))} x**. One joint_states message costs "
+                 f"{_num(sim.get('joint_states_publish_us'))} us")
+    text += (f"; the core plant alone in process: {_num(core.get('real_time_factor'))} x. "
+             f"Executed states equal the core plant's: "
+             f"{'yes' if sim.get('correct') else 'NO'}.")
+    return ['### 4. Simulator', '', text, '']
 
 
 def _learning(res) -> list:

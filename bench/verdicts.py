@@ -166,10 +166,20 @@ def evaluate(res: dict) -> list:
     limit = ''
     if core:
         limit = (f"the core plant alone (no ROS, same blocks) runs at "
-                 f"{core['real_time_factor']:.0f} x real time, so the node's publishing (three "
-                 "messages a step through rclpy) takes the rest")
-    out.append(_row(f'simulator >= {SIM_FACTOR:g} x real time (1 kHz, publishing)', factor,
-                    None if factor is None else bool(factor >= SIM_FACTOR), limit, 'x'))
+                 f"{core['real_time_factor']:.0f} x real time; one joint_states message to a "
+                 f"reliable subscriber in another process costs "
+                 f"{sim.get('joint_states_publish_us', float('nan')):.0f} us in Fast DDS, "
+                 "more than the 10 us a step that 100 x allows")
+    out.append(_row(f'simulator >= {SIM_FACTOR:g} x real time (1 kHz, joint_states every '
+                    'step)', factor, None if factor is None else bool(factor >= SIM_FACTOR),
+                    limit, 'x'))
+    dec = sim.get('decimated', {})
+    if dec.get('real_time_factor') is not None:
+        fac = dec['real_time_factor']
+        out.append(_row(f'simulator >= {SIM_FACTOR:g} x real time (1 kHz, joint_states every '
+                        f"{dec.get('joint_states_every')}th step: fast.joint_states_every)",
+                        fac, bool(fac >= SIM_FACTOR),
+                        'executed_trajectory still carries every step', 'x'))
     learn = res.get('learning', {})
     wall = learn.get('in_process', {}).get('wall', {}).get('median_ms')
     wall = None if wall is None else wall / 1e3
