@@ -63,7 +63,7 @@ def test_planner_killed_and_restarted(ros_processes, ros_graph, tmp_path, capsys
     code, printed = _mtc_request(capsys, tmp_path / 'before.json', 'before', 60)
     assert code == 0, printed.err
     first.kill()
-    code, printed = _mtc_request(capsys, tmp_path / 'down.json', 'while-down', 2)
+    code, printed = _mtc_request(capsys, tmp_path / 'down.json', 'while-down', 1)
     assert code == request_cli.EXIT_TIMEOUT, printed.out + printed.err
     assert not (tmp_path / 'down.json').exists()
     second = _start_planner(ros_processes, ros_graph)
@@ -114,10 +114,18 @@ def test_nodes_stop_within_2s_and_leave_no_shm(ros_processes, ros_graph, tmp_pat
     ros_graph.wait_for_message(JointState, 'joint_states')
     ros_graph.wait_for_message(RecorderStatus, 'recorder_status',
                                lambda s: s.state == s.STATE_RECORDING)
+    # The three signals at once; each node's exit is timed from its own signal.
+    sent = {}
     for proc, signum in zip(procs, (signal.SIGTERM, signal.SIGINT, signal.SIGTERM)):
-        start = time.monotonic()
-        assert proc.stop(signum, timeout=2.0) == 0, proc.describe()
-        assert time.monotonic() - start < 2.0
+        sent[proc] = time.monotonic()
+        proc.send_signal(signum)
+    for proc in procs:
+        try:
+            code = proc.wait(timeout=max(0.0, sent[proc] + 2.0 - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            pytest.fail(f'{proc.name} still runs 2 s after its signal:\n{proc.describe()}')
+        assert code == 0, proc.describe()
+        assert time.monotonic() - sent[proc] < 2.0
     assert _stale_new_shm(before) == []
 
 

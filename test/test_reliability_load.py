@@ -4,9 +4,11 @@
 The soak of ``make soak`` (bench/soak.py), scaled down: the same checks on fewer requests.
 
 200 requests from 4 client processes at once, each answered exactly once with its own
-trajectory, the planner's memory flat after a warm-up round; the simulator at 1 kHz for 10 s
-of simulated time with the recorder on, every sample of the rollout in the recording once.
-The sequence check itself is tested on recordings with samples removed and repeated.
+trajectory, the planner's memory flat after a warm-up round; the simulator at 1 kHz for 3 s
+of simulated time (3,001 samples; the soak plays 600 s) with the recorder on, every sample of
+the rollout in the recording once. The simulator runs in real time, so each simulated second
+is a second of the test. The sequence check itself is tested on recordings with samples
+removed and repeated.
 """
 
 from pathlib import Path
@@ -34,9 +36,9 @@ def test_requests_from_four_clients_all_answered_once(tmp_path, ros_env):
 
 
 def test_simulator_at_1khz_recorded_without_a_dropped_sample(tmp_path, ros_env):
-    report = soak.simulator_run(sim_seconds=10.0, rate=1000.0, workdir=tmp_path, env=ros_env)
-    assert report['samples_sent'] == 10001, report
-    assert report['recorded'] == 10001 and report['dropped'] == 0, report
+    report = soak.simulator_run(sim_seconds=3.0, rate=1000.0, workdir=tmp_path, env=ros_env)
+    assert report['samples_sent'] == 3001, report
+    assert report['recorded'] == 3001 and report['dropped'] == 0, report
     assert report['duplicated'] == report['out_of_order'] == report['gaps'] == 0, report
     assert report['ok'], report
 

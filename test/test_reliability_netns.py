@@ -220,8 +220,9 @@ def _has_udp_socket(pid):
     return any(f'socket:[{inode}]' in held for inode in udp)
 
 
-# Seconds mtc-request waits for a planner and for each answer in the series.
-SERIES_TIMEOUT = 2.0
+# Seconds mtc-request waits for a planner and for each answer in the series: the test waits
+# this long twice. Answers across the link have taken up to 0.9 s on a busy machine.
+SERIES_TIMEOUT = 3.0
 
 
 def test_cutting_the_link_mid_run_is_reported_not_hung_on(hosts, first_answer):
