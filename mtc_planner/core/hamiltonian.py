@@ -240,14 +240,7 @@ def rhs_numpy(model: KernelModel, t, y):
     """
     n = model.n
     if n == 2 and model.force is None:
-        out = np.empty_like(y)
-        parts = _two_link_field(*(y[:, i] for i in range(10)), model.packed, model.has_force)
-        out[:, 0:2] = y[:, 2:4]
-        out[:, 4:6] = y[:, 10:12]
-        for i, col in enumerate((2, 3, 6, 7, 8, 9, 10, 11)):
-            out[:, col] = parts[i]
-        out[:, 12] = 0.5 * (y[:, 10] * y[:, 10] + y[:, 11] * y[:, 11])
-        return out
+        return np.ascontiguousarray(_two_link_columns(model, np.ascontiguousarray(y.T)).T)
     rng = range(n)
     c, beta, length, visc = model.c, model.beta, model.length, model.visc
     gx, gy = model.gravity
@@ -354,6 +347,113 @@ def rhs_numpy(model: KernelModel, t, y):
     return out
 
 
+@functools.lru_cache(maxsize=64)
+def _two_link_constants(model: KernelModel):
+    """Return the two-link field's coefficients as Python floats (cheap numpy scalars)."""
+    (c00, c01, _, c11, beta0, beta1, len0, len1, visc0, visc1, gx, gy,
+     *spring) = (float(v) for v in model.packed)
+    kp, anchor, kv = np.reshape(spring[:4], (2, 2)), np.array(spring[4:6]), \
+        np.reshape(spring[6:], (2, 2))
+    return {'c00': c00, 'c01': c01, 'c11': c11, 'csum': c00 + c11, 'visc0': visc0,
+            'visc1': visc1, 'len0': len0, 'len1': len1,
+            'gravity': (gx != 0.0 or gy != 0.0),
+            'bgx0': beta0 * gx, 'bgy0': beta0 * gy, 'bgx1': beta1 * gx, 'bgy1': beta1 * gy,
+            'kp': [[float(v) for v in r] for r in kp], 'kv': [[float(v) for v in r] for r in kv],
+            'offset': [float(v) for v in -(kp @ anchor)]}
+
+
+def _two_link_columns(model: KernelModel, yt):
+    """
+    Return dY/dt of a two-link arm with a linear (or no) hand force, as rows (numpy backend).
+
+    ``yt`` (13, B) holds the augmented states as rows (components on axis 0, so every
+    operand is a contiguous row); returns (13, B). The same field as
+    :func:`_two_link_field`, rearranged for fewer array operations, whose fixed cost
+    dominates at the batch sizes of the solvers: without gravity and hand force the field
+    depends on theta_2 only (rotation invariance), so dpsi_theta_1/dt = 0, and the terms in
+    c_00 of dpsi_theta/dt cancel.
+    """
+    k = _two_link_constants(model)
+    th1, th2, w1, w2, z1, z2, pth1, pth2, pw1, pw2, pz1, pz2 = yt[:12]
+    c01, c11 = k['c01'], k['c11']
+    c2, s2 = np.cos(th2), np.sin(th2)
+    d01 = c01 * c2                 # D_01 = c_01 cos(phi_0 - phi_1)
+    sc = c01 * s2                  # -S_01
+    pd1 = w1 + w2
+    q0, q1 = w1 * w1, pd1 * pd1
+    n1 = sc * q0
+    r0 = z1 - k['visc0'] * w1 + sc * (q1 - q0)
+    r1 = z2 - k['visc1'] * w2 - n1
+    extra = k['gravity'] or model.has_force
+    if extra:
+        cp0, sp0 = np.cos(th1), np.sin(th1)
+        phi1 = th1 + th2
+        cp1, sp1 = np.cos(phi1), np.sin(phi1)
+        e0 = e1 = 0.0
+        if k['gravity']:
+            e0 = k['bgx0'] * sp0 - k['bgy0'] * cp0
+            e1 = k['bgx1'] * sp1 - k['bgy1'] * cp1
+        if model.has_force:
+            len0, len1 = k['len0'], k['len1']
+            lc0, ls0, lc1, ls1 = len0 * cp0, len0 * sp0, len1 * cp1, len1 * sp1
+            px, py = lc0 + lc1, ls0 + ls1
+            vx = -(ls0 * w1 + ls1 * pd1)
+            vy = lc0 * w1 + lc1 * pd1
+            (kp00, kp01), (kp10, kp11) = k['kp']
+            (kv00, kv01), (kv10, kv11) = k['kv']
+            off = k['offset']
+            fx = kp00 * px + kp01 * py + kv00 * vx + kv01 * vy + off[0]
+            fy = kp10 * px + kp11 * py + kv10 * vx + kv11 * vy + off[1]
+            e0 = e0 - (lc0 * fy - ls0 * fx)
+            e1 = e1 - (lc1 * fy - ls1 * fx)
+        r0 = r0 - e0 - e1
+        r1 = r1 - e1
+    m01 = d01 + c11
+    m00 = k['csum'] + 2.0 * d01
+    inv = 1.0 / (m00 * c11 - m01 * m01)
+    a0 = (c11 * r0 - m01 * r1) * inv
+    a1 = (m00 * r1 - m01 * r0) * inv
+    l0 = (c11 * pw1 - m01 * pw2) * inv
+    l1 = (m00 * pw2 - m01 * pw1) * inv
+    f1 = a0 + a1
+    big1 = l0 + l1
+    base = sc * (l0 * f1 + a0 * big1) + d01 * (l0 * q1 - q0 * big1)
+    g0 = (2.0 * sc) * (w1 * big1)
+    g1 = (-2.0 * sc) * (pd1 * l0)
+    out = np.empty(yt.shape)
+    out[0:2] = yt[2:4]
+    out[4:6] = yt[10:12]
+    out[6] = 0.0
+    out[7] = -base
+    if extra:
+        v0 = base
+        v1 = -base
+        if k['gravity']:
+            v0 = v0 + l0 * (k['bgx0'] * cp0 + k['bgy0'] * sp0)
+            v1 = v1 + big1 * (k['bgx1'] * cp1 + k['bgy1'] * sp1)
+        if model.has_force:
+            wx = -(l0 * ls0 + big1 * ls1)
+            wy = l0 * lc0 + big1 * lc1
+            wkp0, wkp1 = wx * kp00 + wy * kp10, wx * kp01 + wy * kp11
+            wkv0, wkv1 = wx * kv00 + wy * kv10, wx * kv01 + wy * kv11
+            v0 = v0 + (l0 * (lc0 * fx + ls0 * fy)
+                       - ((lc0 * wkp1 - ls0 * wkp0) - w1 * (lc0 * wkv0 + ls0 * wkv1)))
+            v1 = v1 + (big1 * (lc1 * fx + ls1 * fy)
+                       - ((lc1 * wkp1 - ls1 * wkp0) - pd1 * (lc1 * wkv0 + ls1 * wkv1)))
+            g0 = g0 - (lc0 * wkv1 - ls0 * wkv0)
+            g1 = g1 - (lc1 * wkv1 - ls1 * wkv0)
+        out[6] = v0 + v1
+        out[7] = v1
+    out[2] = a0
+    out[3] = a1
+    out[8] = (k['visc0'] * l0 - pth1) + (g0 + g1)
+    out[9] = (k['visc1'] * l1 - pth2) + g1
+    np.negative(l0, out=out[10])
+    np.negative(l1, out=out[11])
+    out[12] = 0.5 * (pz1 * pz1 + pz2 * pz2)
+    return out
+
+
 def integrate_numpy(model: KernelModel, y0, t0, h, nsteps, tableau: Tableau, record=False):
     """
     Integrate a batch with a fixed-step explicit Runge-Kutta scheme (numpy backend).
@@ -380,30 +480,47 @@ def integrate_numpy(model: KernelModel, y0, t0, h, nsteps, tableau: Tableau, rec
         Row b is valid up to index nsteps[b].
 
     """
-    y = np.array(y0, dtype=float)
-    t = np.array(t0, dtype=float)
+    # The stages run on the transposed batch (components on axis 0): every operand of the
+    # field is then a contiguous row.
+    y = np.array(np.asarray(y0, dtype=float).T, order='C')
+    rows = y.shape[1]
     nsteps = np.asarray(nsteps)
     kmax = int(nsteps.max()) if nsteps.size else 0
-    traj = np.empty((y.shape[0], kmax + 1, y.shape[1])) if record else None
+    traj = np.empty((kmax + 1,) + y.shape) if record else None
     if record:
-        traj[:, 0] = y
-    hc = np.asarray(h, dtype=float)[:, None]
-    uniform = bool(np.all(nsteps == kmax))
-    a, b, c = tableau.a, tableau.b, tableau.c
+        traj[0] = y
+    h = np.broadcast_to(np.asarray(h, dtype=float), (rows,))
+    if model.n == 2 and model.force is None:
+        def field(k, i):
+            return _two_link_columns(model, y_stage)
+    else:
+        # Only a general hand force reads the time.
+        t_first = np.asarray(t0, dtype=float)
+
+        def field(k, i):
+            t = t_first + (k + tableau.c[i]) * h
+            return np.ascontiguousarray(rhs_numpy(model, t, y_stage.T).T)
+    a, b = tableau.a, tableau.b
+    a_h = {(i, j): a[i, j] * h for i in range(tableau.stages) for j in range(i)
+           if a[i, j] != 0.0}
+    b_h = {i: b[i] * h for i in range(tableau.stages) if b[i] != 0.0}
     for k in range(kmax):
         ks = []
         for i in range(tableau.stages):
-            yi = y
+            y_stage = y
             for j in range(i):
-                if a[i, j] != 0.0:
-                    yi = yi + (a[i, j] * hc) * ks[j]
-            ks.append(rhs_numpy(model, t + c[i] * hc[:, 0], yi))
-        step = hc * sum(b[i] * ks[i] for i in range(tableau.stages) if b[i] != 0.0)
-        y = y + step if uniform else y + np.where((k < nsteps)[:, None], step, 0.0)
-        t = t + hc[:, 0]
+                if (i, j) in a_h:
+                    y_stage = y_stage + a_h[i, j] * ks[j]
+            ks.append(field(k, i))
+        step = sum(b_h[i] * ks[i] for i in b_h)
+        if np.all(nsteps > k):
+            y = y + step
+        else:
+            y = y + np.where(nsteps > k, step, 0.0)
         if record:
-            traj[:, k + 1] = y
-    return (y, traj) if record else y
+            traj[k + 1] = y
+    y_end = np.ascontiguousarray(y.T)
+    return (y_end, np.ascontiguousarray(traj.transpose(2, 0, 1))) if record else y_end
 
 
 def _two_link_field(th1, th2, w1, w2, z1, z2, pth1, pth2, pw1, pw2, prm, has_force):
