@@ -25,7 +25,6 @@ from mtc_planner.core.hamiltonian import idx, Kernels, numba
 
 if numba is not None:
     from mtc_planner.core.hamiltonian import _sample_nb
-from mtc_planner.core.metrics import jerk_cost
 from mtc_planner.core.problem import MovementProblem
 
 __all__ = ['Status', 'NodeTrajectory', 'TorqueChangeResult', 'hermite']
@@ -174,7 +173,9 @@ class NodeTrajectory:
             Hermite interpolation (values and three time derivatives at the nodes); ``qdd``
             (N, n) rad/s^2 from the arm's forward dynamics at (q, qd, z), so that the inverse
             dynamics of the samples returns z; ``psi`` (N, 3n) costate (quintic; at a via time
-            its right limit).
+            its right limit); ``hand``, ``hand_velocity``, ``hand_acceleration`` (N, 2) m,
+            m/s, m/s^2 and ``cost_jerk`` (C_J of those accelerations, m^2/s^5, as
+            :func:`~mtc_planner.core.metrics.jerk_cost` computes it).
 
         """
         t = np.asarray(t, dtype=float)
@@ -185,32 +186,64 @@ class NodeTrajectory:
         # A sample at a via time lies on the zero-length interval between the two limits:
         # move it to the next (proper) interval.
         i = np.where(self.t[i + 1] > self.t[i], i, np.minimum(i + 1, self.t.size - 2))
-        h = self.t[i + 1] - self.t[i]
+        coef = self._interval_coefficients()
+        h = np.diff(self.t)[i]
         s = (t - self.t[i]) / h
-        # Columns of (theta, z), their first, second and third derivatives in (y, dy, ddy).
-        th, w, z, pz = idx.theta(n), idx.theta_dot(n), idx.z(n), idx.psi_z(n)
+        powers = s[:, None] ** np.arange(8)
+        local = coef[i]                                         # (N, 8, 5n)
+        val = np.einsum('nk,nkd->nd', powers, local)
+        first = np.einsum('nk,nkd->nd', powers[:, :7] * np.arange(1, 8), local[:, 1:, :2 * n])
+        first /= h[:, None]
+        q, z, psi = val[:, :n], val[:, n:2 * n], val[:, 2 * n:]
+        qd, zd = first[:, :n], first[:, n:]
+        states = np.zeros((t.size, 6 * n + 1))
+        states[:, idx.theta(n)] = q
+        states[:, idx.theta_dot(n)] = qd
+        states[:, idx.z(n)] = z
+        qdd = self.kernels.rhs(t, states)[:, idx.theta_dot(n)]
+        # The hand from the kernels' link lengths, as the compiled sampler does.
+        length = self.kernels.model.length
+        phi, phid, phidd = (np.cumsum(a, axis=1) for a in (q, qd, qdd))
+        cp, sp = np.cos(phi), np.sin(phi)
+        hand = np.stack([cp @ length, sp @ length], axis=1)
+        hand_vel = np.stack([-(sp * phid) @ length, (cp * phid) @ length], axis=1)
+        centripetal = phid * phid
+        hand_acc = np.stack([-(sp * phidd + cp * centripetal) @ length,
+                             (cp * phidd - sp * centripetal) @ length], axis=1)
+        # C_J as jerk_cost computes it from accelerations, without its finiteness check (a
+        # diverged iterate is reported, not raised).
+        dv = np.diff(hand_acc, axis=0)
+        cost_jerk = 0.5 * float(np.sum(np.sum(dv * dv, axis=1) / np.diff(t)))
+        return {'q': q, 'qd': qd, 'qdd': qdd, 'z': z, 'zd': zd, 'psi': psi, 'hand': hand,
+                'hand_velocity': hand_vel, 'hand_acceleration': hand_acc,
+                'cost_jerk': cost_jerk}
+
+    def _interval_coefficients(self):
+        """
+        Return the Hermite polynomial coefficients in s of every node interval, (M-1, 8, 5n).
+
+        Columns (theta, z) septic, then psi quintic (coefficients 6 and 7 zero); see
+        :meth:`sample`. Zero-length intervals (via times) get finite, unused coefficients.
+        """
+        n = self.n
+        h = np.diff(self.t)[:, None]
+        th, w, z, pz, ps = idx.theta(n), idx.theta_dot(n), idx.z(n), idx.psi_z(n), idx.psi(n)
         cols = np.r_[np.arange(th.start, th.stop), np.arange(z.start, z.stop)]
         cols2 = np.r_[np.arange(w.start, w.stop), np.arange(pz.start, pz.stop)]
-
-        def ends(r):
-            return [self.y[r][:, cols], self.dy[r][:, cols], self.dy[r][:, cols2],
-                    self.ddy[r][:, cols2]]
-
-        val, first, _ = hermite(s, h, ends(i), ends(i + 1))
-        ps = idx.psi(n)
-        psi, _, _ = hermite(s, h, [self.y[i][:, ps], self.dy[i][:, ps], self.ddy[i][:, ps]],
-                            [self.y[i + 1][:, ps], self.dy[i + 1][:, ps],
-                             self.ddy[i + 1][:, ps]])
-        states = np.zeros((t.size, 6 * n + 1))
-        states[:, idx.theta(n)] = val[:, :n]
-        states[:, idx.theta_dot(n)] = first[:, :n]
-        states[:, idx.z(n)] = val[:, n:]
-        qdd = self.kernels.rhs(t, states)[:, idx.theta_dot(n)]
-        return {'q': val[:, :n], 'qd': first[:, :n], 'qdd': qdd, 'z': val[:, n:],
-                'zd': first[:, n:], 'psi': psi}
+        derivs = [self.y[:, cols], self.dy[:, cols], self.dy[:, cols2], self.ddy[:, cols2]]
+        h_pow = [np.ones_like(h), h, h * h, h * h * h]
+        data = np.stack([d[:-1] * hp for d, hp in zip(derivs, h_pow)]
+                        + [d[1:] * hp for d, hp in zip(derivs, h_pow)], axis=1)
+        coef = np.zeros((h.shape[0], 8, 5 * n))
+        coef[:, :, :2 * n] = np.einsum('jk,mkd->mjd', _HERMITE[4], data)
+        derivs = [self.y[:, ps], self.dy[:, ps], self.ddy[:, ps]]
+        data = np.stack([d[:-1] * hp for d, hp in zip(derivs, h_pow)]
+                        + [d[1:] * hp for d, hp in zip(derivs, h_pow)], axis=1)
+        coef[:, :6, 2 * n:] = np.einsum('jk,mkd->mjd', _HERMITE[3], data)
+        return coef
 
     def _sample_compiled(self, t):
-        """Return :meth:`sample`'s dict plus the hand position, velocity and acceleration."""
+        """Return :meth:`sample`'s dict, computed by the numba kernel."""
         n, count = self.n, t.size
         out = {name: np.empty((count, n)) for name in ('q', 'qd', 'qdd', 'z', 'zd')}
         out['psi'] = np.empty((count, 3 * n))
@@ -290,18 +323,12 @@ class TorqueChangeResult(OptimizeResult):
         ``solve_time`` is the solver's time so far; the sampling time is added to it.
         """
         t_samp = time.perf_counter()
-        arm = problem.arm
         t = problem.sample_times()
         smp = nodes.sample(t)
         q, qd, qdd = smp['q'], smp['qd'], smp['qdd']
         status = Status(status)
         if np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(qdd)):
-            if 'hand' in smp:
-                hand, hand_vel, c_j = smp['hand'], smp['hand_velocity'], smp['cost_jerk']
-            else:
-                hand = arm.forward_kinematics(q)
-                hand_vel = arm.hand_velocity(q, qd)
-                c_j = jerk_cost(t, acceleration=arm.hand_acceleration(q, qd, qdd))
+            hand, hand_vel, c_j = smp['hand'], smp['hand_velocity'], smp['cost_jerk']
         else:
             # A diverged iterate: keep its numbers, do not feed NaN to the arm's checks.
             hand = hand_vel = np.full((t.size, 2), np.nan)
