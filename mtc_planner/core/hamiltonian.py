@@ -362,12 +362,12 @@ def _two_link_constants(model: KernelModel):
             'offset': [float(v) for v in -(kp @ anchor)]}
 
 
-def _two_link_columns(model: KernelModel, yt):
+def _two_link_columns(model: KernelModel, yt, out=None):
     """
     Return dY/dt of a two-link arm with a linear (or no) hand force, as rows (numpy backend).
 
     ``yt`` (13, B) holds the augmented states as rows (components on axis 0, so every
-    operand is a contiguous row); returns (13, B). The same field as
+    operand is a contiguous row); returns (13, B), written to ``out`` if given. The same field as
     :func:`_two_link_field`, rearranged for fewer array operations, whose fixed cost
     dominates at the batch sizes of the solvers: without gravity and hand force the field
     depends on theta_2 only (rotation invariance), so dpsi_theta_1/dt = 0, and the terms in
@@ -420,7 +420,7 @@ def _two_link_columns(model: KernelModel, yt):
     base = sc * (l0 * f1 + a0 * big1) + d01 * (l0 * q1 - q0 * big1)
     g0 = (2.0 * sc) * (w1 * big1)
     g1 = (-2.0 * sc) * (pd1 * l0)
-    out = np.empty(yt.shape)
+    out = np.empty(yt.shape) if out is None else out
     out[0:2] = yt[2:4]
     out[4:6] = yt[10:12]
     out[6] = 0.0
@@ -490,29 +490,26 @@ def integrate_numpy(model: KernelModel, y0, t0, h, nsteps, tableau: Tableau, rec
     if record:
         traj[0] = y
     h = np.broadcast_to(np.asarray(h, dtype=float), (rows,))
+    stages = tableau.stages
+    ks = np.empty((stages,) + y.shape)
+    flat = ks.reshape(stages, -1)
     if model.n == 2 and model.force is None:
-        def field(k, i):
-            return _two_link_columns(model, y_stage)
+        def field(k, i, y_stage):
+            _two_link_columns(model, y_stage, out=ks[i])
     else:
         # Only a general hand force reads the time.
         t_first = np.asarray(t0, dtype=float)
 
-        def field(k, i):
+        def field(k, i, y_stage):
             t = t_first + (k + tableau.c[i]) * h
-            return np.ascontiguousarray(rhs_numpy(model, t, y_stage.T).T)
+            ks[i] = rhs_numpy(model, t, y_stage.T).T
     a, b = tableau.a, tableau.b
-    a_h = {(i, j): a[i, j] * h for i in range(tableau.stages) for j in range(i)
-           if a[i, j] != 0.0}
-    b_h = {i: b[i] * h for i in range(tableau.stages) if b[i] != 0.0}
     for k in range(kmax):
-        ks = []
-        for i in range(tableau.stages):
-            y_stage = y
-            for j in range(i):
-                if (i, j) in a_h:
-                    y_stage = y_stage + a_h[i, j] * ks[j]
-            ks.append(field(k, i))
-        step = sum(b_h[i] * ks[i] for i in b_h)
+        field(k, 0, y)
+        for i in range(1, stages):
+            # One matrix product per stage combines the earlier stages.
+            field(k, i, y + h * (a[i, :i] @ flat[:i]).reshape(y.shape))
+        step = h * (b @ flat).reshape(y.shape)
         if np.all(nsteps > k):
             y = y + step
         else:

@@ -55,6 +55,7 @@ import time
 import warnings
 
 import numpy as np
+import scipy.linalg.lapack
 
 from mtc_planner.core.hamiltonian import idx, Kernels, make_kernels, state_size
 from mtc_planner.core.initial_guess import (costate_along, reference_trajectory,
@@ -181,6 +182,17 @@ class Layout:
     def via_node(self, v: int) -> int:
         """Index of the segment that starts at via point v."""
         return int(np.flatnonzero((self.seg_phase == v + 1) & (self.seg_first == 0))[0])
+
+
+def _forward_substitution(band, rhs):
+    """
+    Solve a unit lower-triangular banded system (LAPACK dtbtrs).
+
+    ``band`` (kd + 1, N) in LAPACK's lower band storage (row 0, the diagonal, is not read),
+    ``rhs`` (N, r); returns (N, r).
+    """
+    x, _ = scipy.linalg.lapack.dtbtrs(band, rhs, uplo='L', diag='U')
+    return x
 
 
 def _jt_nu_and_hessian(arm, q, nu):
@@ -448,9 +460,56 @@ class MultipleShooting:
 
         The Jacobian is the one evaluated at ``w`` (``ev``, with sensitivities); the residuals
         are those of ``res`` (default ``ev``): with the residuals of a trial point this is the
-        simplified Newton correction of the damping strategy.
+        simplified Newton correction of the damping strategy. The residual-independent part
+        of the condensing is kept in ``ev``, so a simplified correction costs a recursion of
+        vectors.
         """
         res = ev if res is None else res
+        if 'condensed' not in ev:
+            ev['condensed'] = self._condense(w, ev)
+        cond = ev['condensed']
+        lay, n = self.layout, self.problem.n
+        K, P = lay.segments, lay.n_via
+        nz = 3 * n + 3 * P
+        a_nodes = cond['a_nodes']
+        # The residual part b_k of the node corrections dY_k = A_k dz + b_k:
+        # b_0 = 0, b_k+1 = G_k b_k + d_k with d_k the defects.
+        b_nodes = np.zeros((K + 1, 6 * n))
+        b_nodes[1:K] = res['defects']
+        b_nodes[1:] = _forward_substitution(cond['band'], b_nodes[1:].reshape(-1, 1)).reshape(
+            K, 6 * n)
+        b_end = b_nodes[K]
+        rhs = np.empty(nz)
+        rhs[:3 * n] = -(res['terminal'] + b_end[idx.x(n)])
+        ti, td = idx.theta(n), idx.theta_dot(n)
+        for v, (k, jac, hess_qd, jt_nu) in enumerate(cond['via']):
+            row = 3 * n + 3 * v
+            rhs[row:row + 2] = -(res['via_rows'][v, :2] + jac @ b_nodes[k, ti])
+            rhs[row + 2] = -(res['via_rows'][v, 2] + hess_qd @ b_nodes[k, ti]
+                             + jt_nu @ b_nodes[k, td])
+        try:
+            zsol = np.linalg.solve(cond['matrix'], rhs)
+        except np.linalg.LinAlgError:
+            return None
+        step = np.empty(lay.size)
+        step[lay.psi0()] = zsol[:3 * n]
+        if K > 1:
+            step[lay.node(1).start:lay.node(K - 1).stop] = (
+                a_nodes[1:K] @ zsol + b_nodes[1:K]).ravel()
+        for v in range(P):
+            step[lay.nu(v)] = zsol[3 * n + 3 * v:3 * n + 3 * v + 2]
+            step[lay.via_time(v)] = zsol[3 * n + 3 * v + 2]
+        return step
+
+    def _condense(self, w, ev):
+        """
+        Return the residual-independent part of the condensed Newton system at ``w``.
+
+        A dict: ``band`` the banded recursion matrix (see below), ``a_nodes`` (K + 1, 6n, nz) the
+        node corrections' dependence A_k on dz, ``via`` the per-via-point linearisation
+        (node, J, (d(J^T nu)/dq) theta_dot, J^T nu) and ``matrix`` (nz, nz) the reduced
+        system.
+        """
         lay, n, arm = self.layout, self.problem.n, self.problem.arm
         m = 6 * n
         K, P = lay.segments, lay.n_via
@@ -458,62 +517,58 @@ class MultipleShooting:
         # Condensing: the node corrections are affine in dz = (dpsi0, dnu_v, dt_v),
         # dY_k = A_k dz + b_k, with dY_0 = (0, dpsi0) and
         # dY_k+1 = (I + E_k)(S_k dY_k + s_k dh) + J^T dnu + d_k,
-        # E_k the jump's linearisation at a via node. Per segment: [A|b]_k+1 = G_k [A|b]_k + R_k.
+        # E_k the jump's linearisation at a via node. Per segment: A_k+1 = G_k A_k + R_k.
         gain = ev['sens'].copy()                      # G_k = (I + E_k) S_k
-        extra = np.zeros((K, m, nz + 1))               # R_k = [(I + E_k) s_k dh + J^T | d_k]
+        extra = np.zeros((K, m, nz))                   # R_k = (I + E_k) s_k dh + J^T
         if P:
             dh = np.zeros((P + 1, nz))
             for v in range(P):
                 col = 3 * n + 3 * v + 2
                 dh[v, col] += 1.0 / lay.phase_steps[v]
                 dh[v + 1, col] -= 1.0 / lay.phase_steps[v + 1]
-            extra[:, :, :nz] = ev['sens_h'][:, :, None] * dh[lay.seg_phase][:, None, :]
+            extra[:] = ev['sens_h'][:, :, None] * dh[lay.seg_phase][:, None, :]
         ti, pt = idx.theta(n), idx.psi_theta(n)
         for v in range(P):
             k = lay.via_node(v) - 1                  # the segment ending at via point v
             hess = ev['jump_hess'][v]
             gain[k, pt] += hess @ gain[k, ti]
-            extra[k, pt, :nz] += hess @ extra[k, ti, :nz]
+            extra[k, pt] += hess @ extra[k, ti]
             extra[k, pt, 3 * n + 3 * v:3 * n + 3 * v + 2] += arm.jacobian(ev['y_end'][k, ti]).T
-        extra[:K - 1, :, nz] = res['defects']
-        node = np.zeros((m, nz + 1))
-        node[idx.psi(n), :3 * n] = np.eye(3 * n)
-        nodes = np.empty((K + 1, m, nz + 1))
-        nodes[0] = node
-        for k in range(K):
-            node = gain[k] @ node + extra[k]
-            nodes[k + 1] = node
-        end = nodes[K][:m]
-        rows = [end[idx.x(n), :nz]]
-        rhs = [-(res['terminal'] + end[idx.x(n), nz])]
+        # The recursion is a block-bidiagonal lower-triangular system in (Y_1 .. Y_K) with
+        # unit diagonal and -G_k below it, solved by banded forward substitution.
+        band = np.zeros((2 * m, K * m))
+        offset, column = self._band_index()
+        band[offset, column] = -gain[1:].reshape(K - 1, m * m)
+        a_nodes = np.empty((K + 1, m, nz))
+        a_nodes[0] = 0.0
+        a_nodes[0, idx.psi(n), :3 * n] = np.eye(3 * n)
+        extra[0] += gain[0] @ a_nodes[0]
+        a_nodes[1:] = _forward_substitution(band, extra.reshape(K * m, nz)).reshape(K, m, nz)
+        rows = [a_nodes[K, idx.x(n)]]
+        via = []
         for v in range(P):
             k = lay.via_node(v)
-            a_k, b_k = nodes[k][:m, :nz], nodes[k][:m, nz]
+            a_k = a_nodes[k]
             start = ev['starts'][k]
             qv, qd = start[ti], start[idx.theta_dot(n)]
             jac = arm.jacobian(qv)
             jt_nu, hess = _jt_nu_and_hessian(arm, qv, w[lay.nu(v)])
+            hess_qd = hess @ qd
             rows.append(jac @ a_k[ti])
-            rhs.append(-(res['via_rows'][v, :2] + jac @ b_k[ti]))
-            h_row = (hess @ qd) @ a_k[ti] + jt_nu @ a_k[idx.theta_dot(n)]
+            h_row = hess_qd @ a_k[ti] + jt_nu @ a_k[idx.theta_dot(n)]
             h_row[3 * n + 3 * v:3 * n + 3 * v + 2] += jac @ qd
             rows.append(h_row[None, :])
-            rhs.append(np.array([-(res['via_rows'][v, 2] + (hess @ qd) @ b_k[ti]
-                                   + jt_nu @ b_k[idx.theta_dot(n)])]))
-        try:
-            zsol = np.linalg.solve(np.vstack(rows), np.concatenate(rhs))
-        except np.linalg.LinAlgError:
-            return None
-        step = np.empty(lay.size)
-        step[lay.psi0()] = zsol[:3 * n]
-        if K > 1:
-            stacked = nodes[1:K]
-            step[lay.node(1).start:lay.node(K - 1).stop] = (
-                stacked[:, :, :nz] @ zsol + stacked[:, :, nz]).ravel()
-        for v in range(P):
-            step[lay.nu(v)] = zsol[3 * n + 3 * v:3 * n + 3 * v + 2]
-            step[lay.via_time(v)] = zsol[3 * n + 3 * v + 2]
-        return step
+            via.append((k, jac, hess_qd, jt_nu))
+        return {'band': band, 'a_nodes': a_nodes, 'via': via, 'matrix': np.vstack(rows)}
+
+    @functools.lru_cache(maxsize=1)
+    def _band_index(self):
+        """Return where the blocks -G_1 .. -G_K-1 go in the banded storage of the condensing."""
+        m, K = 6 * self.problem.n, self.layout.segments
+        row, col = np.indices((m, m))
+        offset = (m + row - col).ravel()
+        column = np.arange(K - 1)[:, None] * m + col.ravel()
+        return offset[None, :], column
 
     def _max_alpha(self, w, step):
         """Return the largest step fraction keeping every phase above half its duration."""

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ['Tableau', 'RK4', 'DOP853', 'TABLEAUS']
+__all__ = ['Tableau', 'RK4', 'RK6', 'DOP853', 'TABLEAUS']
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,6 +71,22 @@ def _rk4() -> Tableau:
     a[3, 2] = 1.0
     return Tableau('rk4', 4, a, np.array([1.0, 2.0, 2.0, 1.0]) / 6.0,
                    np.array([0.0, 0.5, 0.5, 1.0]))
+
+
+def _rk6() -> Tableau:
+    # Butcher's seven-stage sixth-order scheme (J. C. Butcher, Numerical Methods for Ordinary
+    # Differential Equations, 3rd ed., Wiley 2016, section 33; seven is the fewest stages of
+    # order six).
+    a = np.zeros((7, 7))
+    a[1, 0] = 1.0 / 3.0
+    a[2, 1] = 2.0 / 3.0
+    a[3, :3] = [1.0 / 12.0, 1.0 / 3.0, -1.0 / 12.0]
+    a[4, :4] = [-1.0 / 16.0, 9.0 / 8.0, -3.0 / 16.0, -3.0 / 8.0]
+    a[5, :5] = [0.0, 9.0 / 8.0, -3.0 / 8.0, -3.0 / 4.0, 1.0 / 2.0]
+    a[6, :6] = [9.0 / 44.0, -9.0 / 11.0, 63.0 / 44.0, 18.0 / 11.0, 0.0, -16.0 / 11.0]
+    b = np.array([11.0 / 120.0, 0.0, 27.0 / 40.0, 27.0 / 40.0, -4.0 / 15.0, -4.0 / 15.0,
+                  11.0 / 120.0])
+    return Tableau('rk6', 6, a, b, np.array([0.0, 1.0, 2.0, 1.0, 1.5, 1.5, 3.0]) / 3.0)
 
 
 def _dop853() -> Tableau:
@@ -150,5 +166,6 @@ def _dop853() -> Tableau:
 
 
 RK4 = _rk4()
+RK6 = _rk6()
 DOP853 = _dop853()
-TABLEAUS = {t.name: t for t in (RK4, DOP853)}
+TABLEAUS = {t.name: t for t in (RK4, RK6, DOP853)}
