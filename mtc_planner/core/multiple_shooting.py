@@ -34,12 +34,14 @@ multiple shooting with a globalised Newton method:
   nonlinearity. It is affine invariant, so the badly scaled residuals of the state-costate
   system do not mislead it as a residual-norm line search can. When a full step is tried its
   sensitivities are integrated together with it, so an accepted full step costs one batch.
-  With numba, once the contraction is fast (simplified correction below a tenth of the step)
-  the Jacobian is kept and the next steps are simplified Newton steps (one cheap batch each).
+  Once the contraction is fast (simplified correction below a tenth of the step) the Jacobian
+  is kept and the next steps are simplified Newton steps (one cheap batch each).
 * **Backends.** With numba the whole iteration runs compiled
   (:mod:`~mtc_planner.core.msn_compiled`; DOP853, two steps per segment, its cost is the
-  number of integrated rows); with numpy it runs here, vectorised over the segments (RK4 at
-  12.5 ms, one step per segment, its cost is the number of vectorised calls, four a batch).
+  number of integrated rows); with numpy it runs here, vectorised over the segments
+  (Butcher's sixth-order RK6 at 40 ms, one step per segment: its cost is the number of
+  vectorised calls, seven a batch, whose fixed cost exceeds that of the rows at these batch
+  sizes; the condensing is one banded forward substitution).
 
 The initial guess is the minimum-jerk movement and its costate
 (:mod:`~mtc_planner.core.initial_guess`). Measured on the paper's movements (2 cores shared
@@ -70,7 +72,7 @@ __all__ = ['MultipleShooting', 'Layout']
 # Relative forward-difference step for the segment sensitivities: about sqrt(machine eps).
 _FD_STEP = 1.5e-8
 # Default (integrator, max_step) per backend; see the class docstring.
-_DEFAULT_MESH = {'numba': ('dop853', 0.1), 'numpy': ('rk4', 0.0125)}
+_DEFAULT_MESH = {'numba': ('dop853', 0.1), 'numpy': ('rk6', 0.04)}
 # Largest product of the step and the fastest rate of the linearised arm: with DOP853 this
 # keeps the relative accuracy near 1e-6 (the paper's arm has rates of 1.5 to 10 /s, so its
 # steps are max_step; a light, viscous third link of 0.003 kg m^2 has 27 /s).
@@ -216,19 +218,19 @@ class MultipleShooting:
     ----------
     problem : MovementProblem
         The movement.
-    integrator : {'dop853', 'rk4'}, optional
+    integrator : {'dop853', 'rk6', 'rk4'}, optional
         Fixed-step scheme (see :mod:`~mtc_planner.core.tableaus`); by default DOP853 for the
-        numba backend and RK4 for numpy (see ``steps_per_segment``).
+        numba backend and RK6 for numpy (see ``steps_per_segment``).
     max_step : float, optional
-        Largest integration step, s; by default 0.1 s with DOP853 and 12.5 ms with RK4, both
-        within about 1e-5 of the converged C_T and 1e-3 mm of the hand path on the paper's
+        Largest integration step, s; by default 0.1 s with DOP853 and 40 ms with RK6, both
+        within about 1e-5 of the converged C_T and 2e-3 mm of the hand path on the paper's
         movements. The step is also kept below 1 / (fastest rate of the arm's linearised
         dynamics at the ends).
     min_steps : int
         Fewest integration steps per phase.
     steps_per_segment : int or None
         Steps per shooting segment; None picks 1 for the numpy backend (all segments then
-        advance together, one vectorised step, so the cost is the number of stages: RK4's 4
+        advance together, one vectorised step, so the cost is the number of stages: RK6's 7
         against DOP853's 12) and 2 for numba (whose cost is the number of steps).
     backend : {'auto', 'numba', 'numpy'}
         Kernel implementation (:func:`~mtc_planner.core.hamiltonian.make_kernels`).
@@ -280,9 +282,9 @@ class MultipleShooting:
         self.steps_per_segment = int(steps_per_segment)
         self.fd_step, self.min_damping, self.max_shrink = _FD_STEP, _MIN_DAMPING, \
             _MAX_PHASE_SHRINK
-        # Keeping the Jacobian pays where the cost is per integrated row (numba); numpy's
-        # cost is per vectorised call, the same with or without the sensitivities.
-        self.theta_reuse = _THETA_REUSE if self.kernels.backend == 'numba' else 0.0
+        # Keeping the Jacobian saves the sensitivities' rows (numba) and the condensing of
+        # the Newton system (both backends).
+        self.theta_reuse = _THETA_REUSE
 
     # ================================================================ set-up
     def _setup(self):
