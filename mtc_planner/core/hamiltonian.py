@@ -359,6 +359,7 @@ def _two_link_constants(model: KernelModel):
             'gravity': (gx != 0.0 or gy != 0.0),
             'bgx0': beta0 * gx, 'bgy0': beta0 * gy, 'bgx1': beta1 * gx, 'bgy1': beta1 * gy,
             'kp': [[float(v) for v in r] for r in kp], 'kv': [[float(v) for v in r] for r in kv],
+            'kp_cross': bool(kp[0, 1] != 0.0 or kp[1, 0] != 0.0), 'kv_any': bool(np.any(kv)),
             'offset': [float(v) for v in -(kp @ anchor)]}
 
 
@@ -397,13 +398,20 @@ def _two_link_columns(model: KernelModel, yt, out=None):
             len0, len1 = k['len0'], k['len1']
             lc0, ls0, lc1, ls1 = len0 * cp0, len0 * sp0, len1 * cp1, len1 * sp1
             px, py = lc0 + lc1, ls0 + ls1
-            vx = -(ls0 * w1 + ls1 * pd1)
-            vy = lc0 * w1 + lc1 * pd1
             (kp00, kp01), (kp10, kp11) = k['kp']
             (kv00, kv01), (kv10, kv11) = k['kv']
             off = k['offset']
-            fx = kp00 * px + kp01 * py + kv00 * vx + kv01 * vy + off[0]
-            fy = kp10 * px + kp11 * py + kv10 * vx + kv11 * vy + off[1]
+            # A spring has no damping and an isotropic stiffness: skip the zero terms.
+            fx = kp00 * px + off[0]
+            fy = kp11 * py + off[1]
+            if k['kp_cross']:
+                fx = fx + kp01 * py
+                fy = fy + kp10 * px
+            if k['kv_any']:
+                vx = -(ls0 * w1 + ls1 * pd1)
+                vy = lc0 * w1 + lc1 * pd1
+                fx = fx + (kv00 * vx + kv01 * vy)
+                fy = fy + (kv10 * vx + kv11 * vy)
             e0 = e0 - (lc0 * fy - ls0 * fx)
             e1 = e1 - (lc1 * fy - ls1 * fx)
         r0 = r0 - e0 - e1
@@ -434,14 +442,17 @@ def _two_link_columns(model: KernelModel, yt, out=None):
         if model.has_force:
             wx = -(l0 * ls0 + big1 * ls1)
             wy = l0 * lc0 + big1 * lc1
-            wkp0, wkp1 = wx * kp00 + wy * kp10, wx * kp01 + wy * kp11
-            wkv0, wkv1 = wx * kv00 + wy * kv10, wx * kv01 + wy * kv11
-            v0 = v0 + (l0 * (lc0 * fx + ls0 * fy)
-                       - ((lc0 * wkp1 - ls0 * wkp0) - w1 * (lc0 * wkv0 + ls0 * wkv1)))
-            v1 = v1 + (big1 * (lc1 * fx + ls1 * fy)
-                       - ((lc1 * wkp1 - ls1 * wkp0) - pd1 * (lc1 * wkv0 + ls1 * wkv1)))
-            g0 = g0 - (lc0 * wkv1 - ls0 * wkv0)
-            g1 = g1 - (lc1 * wkv1 - ls1 * wkv0)
+            wkp0, wkp1 = wx * kp00, wy * kp11
+            if k['kp_cross']:
+                wkp0, wkp1 = wkp0 + wy * kp10, wkp1 + wx * kp01
+            v0 = v0 + (l0 * (lc0 * fx + ls0 * fy) - (lc0 * wkp1 - ls0 * wkp0))
+            v1 = v1 + (big1 * (lc1 * fx + ls1 * fy) - (lc1 * wkp1 - ls1 * wkp0))
+            if k['kv_any']:
+                wkv0, wkv1 = wx * kv00 + wy * kv10, wx * kv01 + wy * kv11
+                v0 = v0 + w1 * (lc0 * wkv0 + ls0 * wkv1)
+                v1 = v1 + pd1 * (lc1 * wkv0 + ls1 * wkv1)
+                g0 = g0 - (lc0 * wkv1 - ls0 * wkv0)
+                g1 = g1 - (lc1 * wkv1 - ls1 * wkv0)
         out[6] = v0 + v1
         out[7] = v1
     out[2] = a0
@@ -489,7 +500,11 @@ def integrate_numpy(model: KernelModel, y0, t0, h, nsteps, tableau: Tableau, rec
     traj = np.empty((kmax + 1,) + y.shape) if record else None
     if record:
         traj[0] = y
-    h = np.broadcast_to(np.asarray(h, dtype=float), (rows,))
+    h = np.asarray(h, dtype=float)
+    if h.ndim and h.size and np.all(h == h.flat[0]):
+        h = float(h.flat[0])                 # scalar steps fold into the tableau's rows
+    else:
+        h = np.ascontiguousarray(np.broadcast_to(h, y.shape))
     stages = tableau.stages
     ks = np.empty((stages,) + y.shape)
     flat = ks.reshape(stages, -1)
@@ -501,19 +516,22 @@ def integrate_numpy(model: KernelModel, y0, t0, h, nsteps, tableau: Tableau, rec
         t_first = np.asarray(t0, dtype=float)
 
         def field(k, i, y_stage):
-            t = t_first + (k + tableau.c[i]) * h
+            t = t_first + (k + tableau.c[i]) * np.broadcast_to(h, y.shape)[0]
             ks[i] = rhs_numpy(model, t, y_stage.T).T
-    a, b = tableau.a, tableau.b
+    scalar = isinstance(h, float)
+    a = [tableau.a[i, :i] * (h if scalar else 1.0) for i in range(stages)]
+    b = tableau.b * (h if scalar else 1.0)
+    uniform = bool(np.all(nsteps == kmax))
     for k in range(kmax):
         field(k, 0, y)
         for i in range(1, stages):
             # One matrix product per stage combines the earlier stages.
-            field(k, i, y + h * (a[i, :i] @ flat[:i]).reshape(y.shape))
-        step = h * (b @ flat).reshape(y.shape)
-        if np.all(nsteps > k):
-            y = y + step
-        else:
-            y = y + np.where(nsteps > k, step, 0.0)
+            combined = (a[i] @ flat[:i]).reshape(y.shape)
+            field(k, i, y + (combined if scalar else h * combined))
+        step = (b @ flat).reshape(y.shape)
+        if not scalar:
+            step *= h
+        y = y + (step if uniform else np.where(nsteps > k, step, 0.0))
         if record:
             traj[k + 1] = y
     y_end = np.ascontiguousarray(y.T)
@@ -1069,7 +1087,10 @@ class Kernels:
 
         """
         states = np.ascontiguousarray(states, dtype=float)
-        jac = np.stack([self.state_jacobian(x, step) for x in states])
+        if self.backend == 'numba':
+            jac = np.stack([self.state_jacobian(x, step) for x in states])
+        else:
+            jac = self._state_jacobians_numpy(states, step)
         return float(np.max(np.abs(np.linalg.eigvals(jac))))
 
     def state_jacobian(self, x, step: float) -> np.ndarray:
@@ -1085,12 +1106,19 @@ class Kernels:
             _state_jacobian_nb(np.ascontiguousarray(x, dtype=float), n, self.model.packed,
                                self.model.has_force, step, jac)
             return jac
-        rows = np.zeros((2 * m, 6 * n + 1))
-        rows[:, :3 * n] = x
-        rows[:m, :m] += step * np.eye(m)
-        rows[m:, :m] -= step * np.eye(m)
-        out = self.rhs(np.zeros(2 * m), rows)[:, :m]
-        return (out[:m] - out[m:]).T / (2.0 * step)
+        return self._state_jacobians_numpy(np.asarray(x, dtype=float)[None], step)[0]
+
+    def _state_jacobians_numpy(self, states, step: float) -> np.ndarray:
+        """Return :meth:`state_jacobian` at every row of ``states`` (k, 3n), in one batch."""
+        n = self.model.n
+        m = 2 * n
+        rows = np.zeros((len(states), 2, m, 6 * n + 1))
+        rows[..., :3 * n] = states[:, None, None, :]
+        rows[:, 0, :, :m] += step * np.eye(m)
+        rows[:, 1, :, :m] -= step * np.eye(m)
+        out = self.rhs(np.zeros(rows.size // rows.shape[-1]),
+                       rows.reshape(-1, 6 * n + 1))[:, :m].reshape(len(states), 2, m, m)
+        return (out[:, 0] - out[:, 1]).transpose(0, 2, 1) / (2.0 * step)
 
     def inverse_dynamics(self, arm: Arm, t, q, qd, qdd):
         """

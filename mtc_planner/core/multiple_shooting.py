@@ -587,7 +587,8 @@ class MultipleShooting:
     # ================================================================ solve
     def _norm(self, step) -> float:
         """Return the root-mean-square of a step of the unknowns in their scales."""
-        return float(np.sqrt(np.mean((step / self.unknown_scale) ** 2)))
+        scaled = step * self.inverse_scale
+        return float(np.sqrt(scaled @ scaled / scaled.size))
 
     def solve(self) -> TorqueChangeResult:
         """Run the solver and return a :class:`~mtc_planner.core.result.TorqueChangeResult`."""
@@ -621,6 +622,7 @@ class MultipleShooting:
 
     def _iterate(self, w):
         """Run the damped Newton iteration in Python (numpy backend); see the module doc."""
+        self.inverse_scale = 1.0 / self.unknown_scale
         ev = self._evaluate(w, jacobian=True)
         jac_ev = ev                       # where the Jacobian in use was evaluated
         jac_w = w
