@@ -381,48 +381,31 @@ class MultipleShooting:
         if not jacobian:
             y_end = self.kernels.integrate(starts, t0, h, lay.seg_steps, self.tableau)
             return self._residuals(w, starts, y_end)
-        with_h = lay.n_via > 0
-        seg_of_row, base_row, pert_rows, pert_comp, h_rows = self._batch_index()
-        y0 = starts[seg_of_row]
-        hh = h[seg_of_row]
-        eps = _FD_STEP * np.maximum(np.abs(y0[pert_rows, pert_comp]), self.scale[pert_comp])
-        y0[pert_rows, pert_comp] += eps
+        # A block of rows per segment: the segment's start, then its start with each of the
+        # 6n components perturbed (the first segment's fixed X_0 too: six spare rows keep
+        # the blocks regular), then, with via points, its start with a perturbed step.
+        with_h = int(lay.n_via > 0)
+        rows = 1 + m + with_h
+        y0 = np.repeat(starts[:, None, :], rows, axis=1)
+        comp = np.arange(m)
+        eps = _FD_STEP * np.maximum(np.abs(starts[:, :m]), self.scale)
+        y0[:, 1 + comp, comp] += eps
+        hh = np.repeat(h[:, None], rows, axis=1)
         if with_h:
             eps_h = _FD_STEP * h
-            hh[h_rows] += eps_h
-        y_end_all = self.kernels.integrate(y0, t0[seg_of_row], hh, lay.seg_steps[seg_of_row],
-                                           self.tableau)
-        y_end = y_end_all[base_row]
-        diff = (y_end_all[pert_rows, :m] - y_end_all[base_row[seg_of_row[pert_rows]], :m])
-        sens = np.zeros((K, m, m))
-        sens[seg_of_row[pert_rows], :, pert_comp] = diff / eps[:, None]
+            hh[:, -1] += eps_h
+        y_end_all = self.kernels.integrate(
+            y0.reshape(K * rows, -1), np.repeat(t0, rows), hh.ravel(),
+            np.repeat(lay.seg_steps, rows), self.tableau).reshape(K, rows, -1)
+        y_end = y_end_all[:, 0]
+        # sens[k, :, j] = dY_end / dY_0,j of segment k.
+        sens = ((y_end_all[:, 1:1 + m, :m] - y_end[:, None, :m])
+                / eps[:, :, None]).transpose(0, 2, 1)
         ev = self._residuals(w, starts, y_end)
         ev['sens'] = sens
         if with_h:
-            ev['sens_h'] = (y_end_all[h_rows, :m] - y_end[:, :m]) / eps_h[:, None]
+            ev['sens_h'] = (y_end_all[:, -1, :m] - y_end[:, :m]) / eps_h[:, None]
         return ev
-
-    @functools.lru_cache(maxsize=1)
-    def _batch_index(self):
-        """
-        Return the row layout of a batch with sensitivities.
-
-        ``seg_of_row`` (R,) the segment of every row, ``base_row`` (K,) the unperturbed row
-        of every segment, ``pert_rows`` / ``pert_comp`` the perturbed rows and components
-        (psi(0) only for the first segment, all 6n for the others) and ``h_rows`` (K,) the
-        rows with a perturbed step (with via points).
-        """
-        lay, n = self.layout, self.problem.n
-        m, K = 6 * n, lay.segments
-        with_h = int(lay.n_via > 0)
-        free = [np.arange(3 * n, m) if k == 0 else np.arange(m) for k in range(K)]
-        counts = np.array([1 + f.size + with_h for f in free])
-        seg_of_row = np.repeat(np.arange(K), counts)
-        base_row = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        pert_rows = np.concatenate([base_row[k] + 1 + np.arange(free[k].size)
-                                    for k in range(K)])
-        pert_comp = np.concatenate(free)
-        return seg_of_row, base_row, pert_rows, pert_comp, base_row + counts - 1
 
     def _residuals(self, w, starts, y_end):
         """Return the residual parts and the merit at ``w`` given the segment end states."""
