@@ -189,10 +189,10 @@ class NodeTrajectory:
         coef = self._interval_coefficients()
         h = np.diff(self.t)[i]
         s = (t - self.t[i]) / h
-        powers = s[:, None] ** np.arange(8)
+        powers = np.vander(s, 8, increasing=True)[:, None, :]     # (N, 1, 8)
         local = coef[i]                                         # (N, 8, 5n)
-        val = np.einsum('nk,nkd->nd', powers, local)
-        first = np.einsum('nk,nkd->nd', powers[:, :7] * np.arange(1, 8), local[:, 1:, :2 * n])
+        val = (powers @ local)[:, 0]
+        first = ((powers[:, :, :7] * np.arange(1, 8)) @ local[:, 1:, :2 * n])[:, 0]
         first /= h[:, None]
         q, z, psi = val[:, :n], val[:, n:2 * n], val[:, 2 * n:]
         qd, zd = first[:, :n], first[:, n:]
@@ -230,16 +230,17 @@ class NodeTrajectory:
         th, w, z, pz, ps = idx.theta(n), idx.theta_dot(n), idx.z(n), idx.psi_z(n), idx.psi(n)
         cols = np.r_[np.arange(th.start, th.stop), np.arange(z.start, z.stop)]
         cols2 = np.r_[np.arange(w.start, w.stop), np.arange(pz.start, pz.stop)]
-        derivs = [self.y[:, cols], self.dy[:, cols], self.dy[:, cols2], self.ddy[:, cols2]]
-        h_pow = [np.ones_like(h), h, h * h, h * h * h]
-        data = np.stack([d[:-1] * hp for d, hp in zip(derivs, h_pow)]
-                        + [d[1:] * hp for d, hp in zip(derivs, h_pow)], axis=1)
+        h_pow = np.vander(h[:, 0], 4, increasing=True)[:, :, None]   # (M-1, 4, 1)
+        # Values and derivatives (M, k, d), scaled by powers of the interval length at both
+        # ends of every interval, then mapped to coefficients by the Hermite matrices.
         coef = np.zeros((h.shape[0], 8, 5 * n))
-        coef[:, :, :2 * n] = np.einsum('jk,mkd->mjd', _HERMITE[4], data)
-        derivs = [self.y[:, ps], self.dy[:, ps], self.ddy[:, ps]]
-        data = np.stack([d[:-1] * hp for d, hp in zip(derivs, h_pow)]
-                        + [d[1:] * hp for d, hp in zip(derivs, h_pow)], axis=1)
-        coef[:, :6, 2 * n:] = np.einsum('jk,mkd->mjd', _HERMITE[3], data)
+        derivs = np.stack([self.y[:, cols], self.dy[:, cols], self.dy[:, cols2],
+                           self.ddy[:, cols2]], axis=1)
+        data = np.concatenate([derivs[:-1] * h_pow, derivs[1:] * h_pow], axis=1)
+        coef[:, :, :2 * n] = _HERMITE[4] @ data
+        derivs = np.stack([self.y[:, ps], self.dy[:, ps], self.ddy[:, ps]], axis=1)
+        data = np.concatenate([derivs[:-1] * h_pow[:, :3], derivs[1:] * h_pow[:, :3]], axis=1)
+        coef[:, :6, 2 * n:] = _HERMITE[3] @ data
         return coef
 
     def _sample_compiled(self, t):
