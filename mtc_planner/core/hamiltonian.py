@@ -416,23 +416,24 @@ def _two_link_columns(model: KernelModel, yt, out=None):
             e1 = e1 - (lc1 * fy - ls1 * fx)
         r0 = r0 - e0 - e1
         r1 = r1 - e1
-    m01 = d01 + c11
-    m00 = k['csum'] + 2.0 * d01
-    inv = 1.0 / (m00 * c11 - m01 * m01)
-    a0 = (c11 * r0 - m01 * r1) * inv
-    a1 = (m00 * r1 - m01 * r0) * inv
-    l0 = (c11 * pw1 - m01 * pw2) * inv
-    l1 = (m00 * pw2 - m01 * pw1) * inv
+    out = np.empty(yt.shape) if out is None else out
+    # M^-1 = ((c11, -m01), (-m01, m00)) / det M, det M = c00 c11 - d01^2.
+    inv = 1.0 / (k['c00'] * c11 - d01 * d01)
+    m01 = (d01 + c11) * inv
+    m00 = (k['csum'] + 2.0 * d01) * inv
+    c11 = c11 * inv
+    a0 = np.subtract(c11 * r0, m01 * r1, out=out[2])
+    a1 = np.subtract(m00 * r1, m01 * r0, out=out[3])
+    l0 = c11 * pw1 - m01 * pw2
+    l1 = m00 * pw2 - m01 * pw1
     f1 = a0 + a1
     big1 = l0 + l1
     base = sc * (l0 * f1 + a0 * big1) + d01 * (l0 * q1 - q0 * big1)
-    g0 = (2.0 * sc) * (w1 * big1)
-    g1 = (-2.0 * sc) * (pd1 * l0)
-    out = np.empty(yt.shape) if out is None else out
+    sc2 = 2.0 * sc
+    g0 = sc2 * (w1 * big1)
+    g1 = sc2 * (pd1 * l0)           # minus the gyroscopic term of joint 2
     out[0:2] = yt[2:4]
     out[4:6] = yt[10:12]
-    out[6] = 0.0
-    out[7] = -base
     if extra:
         v0 = base
         v1 = -base
@@ -452,16 +453,19 @@ def _two_link_columns(model: KernelModel, yt, out=None):
                 v0 = v0 + w1 * (lc0 * wkv0 + ls0 * wkv1)
                 v1 = v1 + pd1 * (lc1 * wkv0 + ls1 * wkv1)
                 g0 = g0 - (lc0 * wkv1 - ls0 * wkv0)
-                g1 = g1 - (lc1 * wkv1 - ls1 * wkv0)
-        out[6] = v0 + v1
+                g1 = g1 + (lc1 * wkv1 - ls1 * wkv0)
+        np.add(v0, v1, out=out[6])
         out[7] = v1
-    out[2] = a0
-    out[3] = a1
-    out[8] = (k['visc0'] * l0 - pth1) + (g0 + g1)
-    out[9] = (k['visc1'] * l1 - pth2) + g1
+    else:
+        out[6] = 0.0
+        np.negative(base, out=out[7])
+    np.add(k['visc0'] * l0 - pth1, g0 - g1, out=out[8])
+    np.subtract(k['visc1'] * l1 - pth2, g1, out=out[9])
     np.negative(l0, out=out[10])
     np.negative(l1, out=out[11])
-    out[12] = 0.5 * (pz1 * pz1 + pz2 * pz2)
+    cost = np.multiply(pz1, pz1, out=out[12])
+    cost += pz2 * pz2
+    cost *= 0.5
     return out
 
 
