@@ -498,7 +498,6 @@ def integrate_numpy(model: KernelModel, y0, t0, h, nsteps, tableau: Tableau, rec
     # The stages run on the transposed batch (components on axis 0): every operand of the
     # field is then a contiguous row.
     y = np.array(np.asarray(y0, dtype=float).T, order='C')
-    rows = y.shape[1]
     nsteps = np.asarray(nsteps)
     kmax = int(nsteps.max()) if nsteps.size else 0
     traj = np.empty((kmax + 1,) + y.shape) if record else None
