@@ -469,6 +469,45 @@ def _two_link_columns(model: KernelModel, yt, out=None):
     return out
 
 
+def _two_link_inverse_dynamics(model: KernelModel, q, qd, qdd):
+    """
+    Return the torques z (N, 2), N m, and inertia matrices M (N, 2, 2) of a two-link arm.
+
+    ``q``, ``qd``, ``qdd`` (N, 2) in rad, rad/s, rad/s^2; a linear (or no) hand force. The
+    closed form of the module docstring: z = T^T G + B theta_dot, M = T^T D T.
+    """
+    k = _two_link_constants(model)
+    c01, c11 = k['c01'], k['c11']
+    q1, w0, w1 = q[:, 1], qd[:, 0], qd[:, 0] + qd[:, 1]
+    a0, a1 = qdd[:, 0], qdd[:, 0] + qdd[:, 1]
+    d01, sc = c01 * np.cos(q1), c01 * np.sin(q1)
+    g0 = k['c00'] * a0 + d01 * a1 - sc * (w1 * w1)
+    g1 = d01 * a0 + c11 * a1 + sc * (w0 * w0)
+    if k['gravity'] or model.has_force:
+        phi0, phi1 = q[:, 0], q[:, 0] + q1
+        cp0, sp0, cp1, sp1 = np.cos(phi0), np.sin(phi0), np.cos(phi1), np.sin(phi1)
+        if k['gravity']:
+            g0 = g0 + (k['bgx0'] * sp0 - k['bgy0'] * cp0)
+            g1 = g1 + (k['bgx1'] * sp1 - k['bgy1'] * cp1)
+        if model.has_force:
+            lc0, ls0 = k['len0'] * cp0, k['len0'] * sp0
+            lc1, ls1 = k['len1'] * cp1, k['len1'] * sp1
+            hand = np.stack([lc0 + lc1, ls0 + ls1], axis=1) - model.anchor
+            vel = np.stack([-(ls0 * w0 + ls1 * w1), lc0 * w0 + lc1 * w1], axis=1)
+            force = hand @ model.kp.T + vel @ model.kv.T
+            fx, fy = force[:, 0], force[:, 1]
+            g0 = g0 - (lc0 * fy - ls0 * fx)
+            g1 = g1 - (lc1 * fy - ls1 * fx)
+    z = np.empty_like(q)
+    z[:, 0] = g0 + g1 + k['visc0'] * qd[:, 0]
+    z[:, 1] = g1 + k['visc1'] * qd[:, 1]
+    mass = np.empty(q.shape + (2,))
+    mass[:, 0, 0] = (k['csum'] + 2.0 * d01)
+    mass[:, 0, 1] = mass[:, 1, 0] = d01 + c11
+    mass[:, 1, 1] = c11
+    return z, mass
+
+
 def integrate_numpy(model: KernelModel, y0, t0, h, nsteps, tableau: Tableau, record=False):
     """
     Integrate a batch with a fixed-step explicit Runge-Kutta scheme (numpy backend).
@@ -1138,6 +1177,9 @@ class Kernels:
 
         """
         if self.backend == 'numpy':
+            if self.model.n == 2 and self.model.linear:
+                return _two_link_inverse_dynamics(self.model, *(np.asarray(a, dtype=float)
+                                                                for a in (q, qd, qdd)))
             return arm.inverse_dynamics(q, qd, qdd, t), arm.inertia_matrix(q)
         q, qd, qdd = (np.ascontiguousarray(a, dtype=float) for a in (q, qd, qdd))
         z = np.empty_like(q)
