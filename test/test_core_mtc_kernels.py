@@ -2,6 +2,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """Tests of the state-costate kernels, the Runge-Kutta tableaus and the Hermite sampling."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -9,7 +11,8 @@ from mtc_planner.core.arm import Arm, ArmParams
 from mtc_planner.core.forces import CallableForce, Spring
 from mtc_planner.core.hamiltonian import (HAVE_NUMBA, idx, KernelModel, Kernels, make_kernels,
                                           resolve_backend)
-from mtc_planner.core.result import hermite
+from mtc_planner.core.metrics import jerk_cost
+from mtc_planner.core.result import hermite, NodeTrajectory
 from mtc_planner.core.tableaus import DOP853, RK4, TABLEAUS
 
 needs_numba = pytest.mark.skipif(not HAVE_NUMBA, reason='numba not available')
@@ -201,3 +204,71 @@ def test_backend_selection_and_errors():
         resolve_backend('fortran', free)
     with pytest.raises(ValueError, match='numba'):
         Kernels(callable_force, 'numba')
+
+
+def test_numpy_field_with_damped_cross_coupled_linear_force():
+    # A linear force with damping and cross stiffness (KernelModel fields a Spring leaves at
+    # zero and diagonal) on the numpy two-link path, against the arm's analytic Jacobian of
+    # the same force given as a callable.
+    kp = np.array([[-70.0, 12.0], [5.0, -40.0]])
+    kv = np.array([[-3.0, 1.0], [0.5, -2.0]])
+    anchor = np.array([0.1, 0.2])
+    arm = Arm(gravity=(0.5, 9.81),
+              hand_force=CallableForce(lambda p, v, t: (p - anchor) @ kp.T + v @ kv.T,
+                                       jac_p=lambda p, v, t: kp, jac_v=lambda p, v, t: kv))
+    base = KernelModel.from_arm(Arm(gravity=(0.5, 9.81), hand_force=Spring(70.0, anchor)))
+    packed = base.packed.copy()
+    packed[12:16], packed[18:22] = kp.ravel(), kv.ravel()
+    model = dataclasses.replace(base, kp=kp, kv=kv, packed=packed)
+    y = _random_y(np.random.default_rng(7), 2, 8)
+    t = np.zeros(8)
+    got = Kernels(model, 'numpy').rhs(t, y)
+    ref = _reference_field(arm, t, y)
+    np.testing.assert_allclose(got, ref, rtol=1e-11, atol=1e-9 * np.abs(ref).max())
+
+
+@pytest.mark.parametrize('name', ['free', 'gravity_spring_payload', 'tilted_gravity'])
+def test_numpy_inverse_dynamics_matches_arm(name):
+    arm = LINEAR_ARMS[name]()
+    q, qd, qdd = np.random.default_rng(3).uniform(-2.0, 2.0, (3, 9, 2))
+    t = np.zeros(9)
+    z, mass = make_kernels(arm, 'numpy').inverse_dynamics(arm, t, q, qd, qdd)
+    np.testing.assert_allclose(z, arm.inverse_dynamics(q, qd, qdd, t), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(mass, arm.inertia_matrix(q), rtol=1e-12, atol=1e-14)
+
+
+def test_numpy_sampler_matches_hermite_and_arm_kinematics():
+    arm = LINEAR_ARMS['gravity_spring_payload']()
+    kernels = make_kernels(arm, 'numpy')
+    rng = np.random.default_rng(11)
+    t = np.array([0.0, 0.1, 0.25, 0.25, 0.4])          # a via time: left and right limits
+    y = _random_y(rng, 2, t.size)
+    y[:, idx.psi(2)] *= 0.1
+    y[3] = y[2]
+    y[3, idx.psi_theta(2)] += rng.normal(0.0, 1.0, 2)  # the costate jump
+    nodes = NodeTrajectory.from_phases(kernels, [t], [y], [0.25])
+    ts = np.linspace(0.0, 0.4, 33)
+    got = nodes.sample(ts)
+    # Reference: the generic Hermite evaluation, samples at the via time on its right.
+    i = np.array([max(j for j in range(t.size - 1) if t[j] <= x and t[j + 1] > t[j])
+                  for x in ts])
+    h, s = t[i + 1] - t[i], (ts - t[i]) / (t[i + 1] - t[i])
+    cols, cols2 = np.r_[0:2, 4:6], np.r_[2:4, 10:12]
+
+    def ends(r):
+        return [y[r][:, cols], nodes.dy[r][:, cols], nodes.dy[r][:, cols2],
+                nodes.ddy[r][:, cols2]]
+
+    val, first, _ = hermite(s, h, ends(i), ends(i + 1))
+    ps = idx.psi(2)
+    psi, _, _ = hermite(s, h, [y[i][:, ps], nodes.dy[i][:, ps], nodes.ddy[i][:, ps]],
+                        [y[i + 1][:, ps], nodes.dy[i + 1][:, ps], nodes.ddy[i + 1][:, ps]])
+    for key, want in (('q', val[:, :2]), ('z', val[:, 2:]), ('qd', first[:, :2]),
+                      ('zd', first[:, 2:]), ('psi', psi)):
+        np.testing.assert_allclose(got[key], want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+    q, qd, qdd = got['q'], got['qd'], got['qdd']
+    np.testing.assert_allclose(got['hand'], arm.forward_kinematics(q), atol=1e-14)
+    np.testing.assert_allclose(got['hand_velocity'], arm.hand_velocity(q, qd), atol=1e-12)
+    acc = arm.hand_acceleration(q, qd, qdd)
+    np.testing.assert_allclose(got['hand_acceleration'], acc, atol=1e-10)
+    assert got['cost_jerk'] == pytest.approx(jerk_cost(ts, acceleration=acc), rel=1e-12)
