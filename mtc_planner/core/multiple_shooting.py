@@ -197,11 +197,27 @@ def _forward_substitution(band, rhs):
     return x
 
 
-def _jt_nu_and_hessian(arm, q, nu):
-    """Return J(q)^T nu (n,) and its symmetric derivative d(J^T nu)/dq (n, n)."""
-    length = arm.effective_params.length
+def _hand_and_jacobian(length, q):
+    """
+    Return the hand position p(q) (2,), m, and Jacobian J(q) (2, n), m/rad, of a planar arm.
+
+    ``length`` (n,) the link lengths, m (the arm's effective ones); ``q`` (n,) rad. The same
+    kinematics as :class:`~mtc_planner.core.arm.Arm`, without its argument checks (these run
+    on every Newton step).
+    """
     phi = np.cumsum(q)
-    jt_nu = arm.jacobian(q).T @ nu
+    jac = np.empty((2, q.size))
+    # J[:, i] = sum_{k >= i} L_k e'(phi_k); its first column sums the whole arm, so p is in it.
+    jac[0] = np.cumsum((-length * np.sin(phi))[::-1])[::-1]
+    jac[1] = np.cumsum((length * np.cos(phi))[::-1])[::-1]
+    return np.array([jac[1, 0], -jac[0, 0]]), jac
+
+
+def _jt_nu_and_hessian(length, q, nu):
+    """Return J(q)^T nu (n,) and its symmetric derivative d(J^T nu)/dq (n, n)."""
+    phi = np.cumsum(q)
+    _, jac = _hand_and_jacobian(length, q)
+    jt_nu = jac.T @ nu
     # (J^T nu)_i = sum_{k >= i} L_k e'(phi_k) . nu, so d/dtheta_j sums -L_k e(phi_k) . nu
     # over k >= max(i, j): T^T diag(w) T with w_k = -L_k e_k . nu.
     w = -length * (np.cos(phi) * nu[0] + np.sin(phi) * nu[1])
@@ -409,26 +425,25 @@ class MultipleShooting:
 
     def _residuals(self, w, starts, y_end):
         """Return the residual parts and the merit at ``w`` given the segment end states."""
-        lay, n, arm = self.layout, self.problem.n, self.problem.arm
+        lay, n = self.layout, self.problem.n
         m = 6 * n
         K = lay.segments
         if not (np.all(np.isfinite(y_end)) and np.all(np.isfinite(starts))):
             return {'starts': starts, 'y_end': y_end, 'merit': np.inf, 'max_res': np.inf}
         defects = y_end[:K - 1, :m] - starts[1:, :m]
         jumps = {}
-        for v in range(lay.n_via):
-            k = lay.via_node(v)
+        length = self.kernels.model.length
+        via_rows = np.zeros((lay.n_via, 3))
+        for v, k in enumerate(self._via_nodes()):
             nu = w[lay.nu(v)]
-            jt_nu, hess = _jt_nu_and_hessian(arm, y_end[k - 1, idx.theta(n)], nu)
+            jt_nu, hess = _jt_nu_and_hessian(length, y_end[k - 1, idx.theta(n)], nu)
             defects[k - 1, idx.psi_theta(n)] += jt_nu
             jumps[v] = hess
+            q, qd = starts[k, idx.theta(n)], starts[k, idx.theta_dot(n)]
+            hand, jac = _hand_and_jacobian(length, q)
+            via_rows[v, :2] = hand - self.problem.via[v]
+            via_rows[v, 2] = nu @ (jac @ qd)
         terminal = y_end[K - 1, idx.x(n)] - self.problem.xf
-        via_rows = np.zeros((lay.n_via, 3))
-        for v in range(lay.n_via):
-            node = starts[lay.via_node(v)]
-            q, qd = node[idx.theta(n)], node[idx.theta_dot(n)]
-            via_rows[v, :2] = arm.forward_kinematics(q) - self.problem.via[v]
-            via_rows[v, 2] = w[lay.nu(v)] @ (arm.jacobian(q) @ qd)
         scaled = np.concatenate([(defects / self.scale).ravel(),
                                  terminal / self.scale[:3 * n],
                                  (via_rows / self.via_scale).ravel()])
@@ -495,7 +510,7 @@ class MultipleShooting:
         (node, J, (d(J^T nu)/dq) theta_dot, J^T nu) and ``matrix`` (nz, nz) the reduced
         system.
         """
-        lay, n, arm = self.layout, self.problem.n, self.problem.arm
+        lay, n = self.layout, self.problem.n
         m = 6 * n
         K, P = lay.segments, lay.n_via
         nz = 3 * n + 3 * P
@@ -513,12 +528,14 @@ class MultipleShooting:
                 dh[v + 1, col] -= 1.0 / lay.phase_steps[v + 1]
             extra[:] = ev['sens_h'][:, :, None] * dh[lay.seg_phase][:, None, :]
         ti, pt = idx.theta(n), idx.psi_theta(n)
-        for v in range(P):
-            k = lay.via_node(v) - 1                  # the segment ending at via point v
+        length = self.kernels.model.length
+        for v, node in enumerate(self._via_nodes()):
+            k = node - 1                             # the segment ending at via point v
             hess = ev['jump_hess'][v]
             gain[k, pt] += hess @ gain[k, ti]
             extra[k, pt] += hess @ extra[k, ti]
-            extra[k, pt, 3 * n + 3 * v:3 * n + 3 * v + 2] += arm.jacobian(ev['y_end'][k, ti]).T
+            extra[k, pt, 3 * n + 3 * v:3 * n + 3 * v + 2] += _hand_and_jacobian(
+                length, ev['y_end'][k, ti])[1].T
         # The recursion is a block-bidiagonal lower-triangular system in (Y_1 .. Y_K) with
         # unit diagonal and -G_k below it, solved by banded forward substitution.
         band = np.zeros((2 * m, K * m))
@@ -531,13 +548,12 @@ class MultipleShooting:
         a_nodes[1:] = _forward_substitution(band, extra.reshape(K * m, nz)).reshape(K, m, nz)
         rows = [a_nodes[K, idx.x(n)]]
         via = []
-        for v in range(P):
-            k = lay.via_node(v)
+        for v, k in enumerate(self._via_nodes()):
             a_k = a_nodes[k]
             start = ev['starts'][k]
             qv, qd = start[ti], start[idx.theta_dot(n)]
-            jac = arm.jacobian(qv)
-            jt_nu, hess = _jt_nu_and_hessian(arm, qv, w[lay.nu(v)])
+            _, jac = _hand_and_jacobian(length, qv)
+            jt_nu, hess = _jt_nu_and_hessian(length, qv, w[lay.nu(v)])
             hess_qd = hess @ qd
             rows.append(jac @ a_k[ti])
             h_row = hess_qd @ a_k[ti] + jt_nu @ a_k[idx.theta_dot(n)]
@@ -545,6 +561,11 @@ class MultipleShooting:
             rows.append(h_row[None, :])
             via.append((k, jac, hess_qd, jt_nu))
         return {'band': band, 'a_nodes': a_nodes, 'via': via, 'matrix': np.vstack(rows)}
+
+    @functools.lru_cache(maxsize=1)
+    def _via_nodes(self):
+        """Return the index of the segment starting at every via point (tuple)."""
+        return tuple(self.layout.via_node(v) for v in range(self.layout.n_via))
 
     @functools.lru_cache(maxsize=1)
     def _band_index(self):
