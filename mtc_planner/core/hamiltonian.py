@@ -543,7 +543,7 @@ def integrate_numpy(model: KernelModel, y0, t0, h, nsteps, tableau: Tableau, rec
     if record:
         traj[0] = y
     h = np.asarray(h, dtype=float)
-    if h.ndim and h.size and np.all(h == h.flat[0]):
+    if h.size and h.min() == h.max():
         h = float(h.flat[0])                 # scalar steps fold into the tableau's rows
     else:
         h = np.ascontiguousarray(np.broadcast_to(h, y.shape))
@@ -563,7 +563,7 @@ def integrate_numpy(model: KernelModel, y0, t0, h, nsteps, tableau: Tableau, rec
     scalar = isinstance(h, float)
     a = [tableau.a[i, :i] * (h if scalar else 1.0) for i in range(stages)]
     b = tableau.b * (h if scalar else 1.0)
-    uniform = bool(np.all(nsteps == kmax))
+    uniform = not nsteps.size or nsteps.min() == kmax
     for k in range(kmax):
         field(k, 0, y)
         for i in range(1, stages):
@@ -1194,14 +1194,16 @@ class Kernels:
 
         ``t0``, ``h`` and ``nsteps`` broadcast to shape (B,).
         """
+        rows = len(y0)
+        if self.backend == 'numpy':
+            nsteps = np.broadcast_to(nsteps, (rows,))
+            self.nrhs += tableau.stages * int(nsteps.sum())
+            return integrate_numpy(self.model, y0, np.broadcast_to(t0, (rows,)),
+                                   np.broadcast_to(h, (rows,)), nsteps, tableau, record)
         y0 = np.ascontiguousarray(y0, dtype=float)
-        rows = y0.shape[0]
         nsteps = np.ascontiguousarray(np.broadcast_to(nsteps, (rows,)), dtype=np.int64)
         h = np.ascontiguousarray(np.broadcast_to(h, (rows,)), dtype=float)
         self.nrhs += tableau.stages * int(nsteps.sum())
-        if self.backend == 'numpy':
-            t0 = np.broadcast_to(np.asarray(t0, dtype=float), (rows,))
-            return integrate_numpy(self.model, y0, t0, h, nsteps, tableau, record)
         y_end = np.empty_like(y0)
         kmax = int(nsteps.max()) if rows else 0
         traj = np.empty((rows, kmax + 1, y0.shape[1]) if record else (1, 1, 1))

@@ -428,7 +428,7 @@ class MultipleShooting:
         lay, n = self.layout, self.problem.n
         m = 6 * n
         K = lay.segments
-        if not (np.all(np.isfinite(y_end)) and np.all(np.isfinite(starts))):
+        if not (np.isfinite(y_end).all() and np.isfinite(starts).all()):
             return {'starts': starts, 'y_end': y_end, 'merit': np.inf, 'max_res': np.inf}
         defects = y_end[:K - 1, :m] - starts[1:, :m]
         jumps = {}
@@ -447,11 +447,11 @@ class MultipleShooting:
         scaled = np.concatenate([(defects / self.scale).ravel(),
                                  terminal / self.scale[:3 * n],
                                  (via_rows / self.via_scale).ravel()])
-        finite = bool(np.all(np.isfinite(scaled)))
+        finite = bool(np.isfinite(scaled).all())
         return {'starts': starts, 'y_end': y_end, 'defects': defects, 'terminal': terminal,
                 'via_rows': via_rows, 'jump_hess': jumps,
                 'merit': 0.5 * float(scaled @ scaled) if finite else np.inf,
-                'max_res': float(np.max(np.abs(scaled))) if finite else np.inf}
+                'max_res': float(np.abs(scaled).max()) if finite else np.inf}
 
     # ================================================================ Newton step
     def _newton_step(self, w, ev, res=None):
