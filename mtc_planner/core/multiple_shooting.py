@@ -46,7 +46,9 @@ multiple shooting with a globalised Newton method:
 The initial guess is the minimum-jerk movement and its costate
 (:mod:`~mtc_planner.core.initial_guess`). Measured on the paper's movements (2 cores shared
 with other jobs): 0.9 ms for the free 0.5 s movement with numba (2 to 2.5 ms for the large,
-via-point and 1 s movements), about 10 to 20 ms with numpy.
+via-point and 1 s movements); with numpy about 5 ms for the free movement and 7 to 10 ms for
+the spring, large and via-point ones (their Newton iterations: 3 to 5, of about 0.6 to 0.9 ms
+each, most of it the fixed cost of the field's array operations).
 """
 
 from __future__ import annotations
