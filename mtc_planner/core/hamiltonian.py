@@ -580,7 +580,8 @@ def integrate_numpy(model: KernelModel, y0, t0, h, nsteps, tableau: Tableau, rec
     return (y_end, np.ascontiguousarray(traj.transpose(2, 0, 1))) if record else y_end
 
 
-def _two_link_field(th1, th2, w1, w2, z1, z2, pth1, pth2, pw1, pw2, prm, has_force):
+def _two_link_field(th1, th2, w1, w2, z1, z2, pth1, pth2, pw1, pw2, prm, has_force,
+                    accel_only=False):
     """
     Return the two-link field's nontrivial parts, written out (twice as fast as n-link loops).
 
@@ -588,13 +589,19 @@ def _two_link_field(th1, th2, w1, w2, z1, z2, pth1, pth2, pw1, pw2, prm, has_for
     ...) for n = 2, scalars (numba) or columns of shape (B,) (numpy): one source for both
     backends. ``prm`` is :attr:`KernelModel.packed` (c is 2 x 2 at prm[0:4]). Returns
     (theta_ddot_1, theta_ddot_2, dpsi_theta_1, dpsi_theta_2, dpsi_thetadot_1,
-    dpsi_thetadot_2, dpsi_z_1, dpsi_z_2).
+    dpsi_thetadot_2, dpsi_z_1, dpsi_z_2); with ``accel_only`` the joint accelerations only
+    (the costate parts zero), for the samplers' forward dynamics.
     """
     c00, c01, c11 = prm[0], prm[1], prm[3]
     beta0, beta1, len0, len1, visc0, visc1 = prm[4], prm[5], prm[6], prm[7], prm[8], prm[9]
     gx, gy = prm[10], prm[11]
-    c1, s1 = np.cos(th1), np.sin(th1)
     c2, s2 = np.cos(th2), np.sin(th2)
+    if has_force or gx != 0.0 or gy != 0.0:
+        c1, s1 = np.cos(th1), np.sin(th1)
+    else:
+        # Without gravity and hand force theta_1 enters only through terms multiplied by
+        # zero (the field is invariant to rotating the arm): skip its cosine and sine.
+        c1, s1 = 1.0, 0.0
     cp0, sp0 = c1, s1
     cp1, sp1 = c1 * c2 - s1 * s2, s1 * c2 + c1 * s2
     pd0 = w1
@@ -623,6 +630,8 @@ def _two_link_field(th1, th2, w1, w2, z1, z2, pth1, pth2, pw1, pw2, prm, has_for
     inv = 1.0 / (m00 * m11 - m01 * m01)
     a0 = (m11 * r0 - m01 * r1) * inv
     a1 = (m00 * r1 - m01 * r0) * inv
+    if accel_only:
+        return a0, a1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     l0 = (m11 * pw1 - m01 * pw2) * inv
     l1 = (m00 * pw2 - m01 * pw1) * inv
     f0 = a0
@@ -687,6 +696,21 @@ if numba is not None:
         out[oo + 11] = pz1
         out[oo + 12] = 0.5 * (y[10] * y[10] + y[11] * y[11])
 
+    @_njit_inline
+    def _hand_force(has_force, n, length, cp, sp, phid, anchor, kp, kv):
+        # The linear hand force F = Kp (p - anchor) + Kv v from cos/sin of the absolute
+        # angles and their rates; (0, 0) without a force.
+        if not has_force:
+            return 0.0, 0.0
+        px, py, vx, vy = -anchor[0], -anchor[1], 0.0, 0.0
+        for i in range(n):
+            px += length[i] * cp[i]
+            py += length[i] * sp[i]
+            vx -= length[i] * phid[i] * sp[i]
+            vy += length[i] * phid[i] * cp[i]
+        return (kp[0] * px + kp[1] * py + kv[0] * vx + kv[1] * vy,
+                kp[2] * px + kp[3] * py + kv[2] * vx + kv[3] * vy)
+
     @_njit
     def _rhs_general(y, out, oo, n, prm, has_force, ws):
         # n links; ws holds 13 vectors of n and the matrices D, S, M (n x n each).
@@ -720,17 +744,7 @@ if numba is not None:
             for k in range(n):
                 dm[j, k] = c[j, k] * (cp[j] * cp[k] + sp[j] * sp[k])
                 sm[j, k] = c[j, k] * (sp[j] * cp[k] - cp[j] * sp[k])
-        fx = 0.0
-        fy = 0.0
-        if has_force:
-            px, py, vx, vy = -anchor[0], -anchor[1], 0.0, 0.0
-            for i in range(n):
-                px += length[i] * cp[i]
-                py += length[i] * sp[i]
-                vx -= length[i] * phid[i] * sp[i]
-                vy += length[i] * phid[i] * cp[i]
-            fx = kp[0] * px + kp[1] * py + kv[0] * vx + kv[1] * vy
-            fy = kp[2] * px + kp[3] * py + kv[2] * vx + kv[3] * vy
+        fx, fy = _hand_force(has_force, n, length, cp, sp, phid, anchor, kp, kv)
         for j in range(n):
             acc_j = beta[j] * (gx * sp[j] - gy * cp[j])
             for k in range(n):
@@ -908,17 +922,7 @@ if numba is not None:
                 sp[i] = np.sin(phi)
                 phid[i] = a
                 phidd[i] = b
-            fx = 0.0
-            fy = 0.0
-            if has_force:
-                px, py, vx, vy = -anchor[0], -anchor[1], 0.0, 0.0
-                for i in range(n):
-                    px += length[i] * cp[i]
-                    py += length[i] * sp[i]
-                    vx -= length[i] * phid[i] * sp[i]
-                    vy += length[i] * phid[i] * cp[i]
-                fx = kp[0] * px + kp[1] * py + kv[0] * vx + kv[1] * vy
-                fy = kp[2] * px + kp[3] * py + kv[2] * vx + kv[3] * vy
+            fx, fy = _hand_force(has_force, n, length, cp, sp, phid, anchor, kp, kv)
             for j in range(n):
                 acc_j = beta[j] * (gx * sp[j] - gy * cp[j])
                 for k in range(n):
@@ -961,6 +965,41 @@ if numba is not None:
                 jac[i, j] = (fp[i] - fm[i]) / (2.0 * step)
 
     @_njit
+    def _flow_derivatives_nb(y, e, n, prm, has_force, dy, ddy):
+        # Kernels.flow_derivatives row by row.
+        m = y.shape[1]
+        ws = np.empty(13 * n + 3 * n * n)
+        yp = np.empty(m)
+        ym = np.empty(m)
+        fp = np.empty(m)
+        fm = np.empty(m)
+        row = np.empty(m)
+        for r in range(y.shape[0]):
+            for i in range(m):
+                row[i] = y[r, i]
+            _rhs_any(row, fp, 0, n, prm, has_force, ws)
+            for i in range(m):
+                dy[r, i] = fp[i]
+                yp[i] = row[i] + e * fp[i]
+                ym[i] = row[i] - e * fp[i]
+            _rhs_any(yp, fp, 0, n, prm, has_force, ws)
+            _rhs_any(ym, fm, 0, n, prm, has_force, ws)
+            for i in range(m):
+                ddy[r, i] = (fp[i] - fm[i]) / (2.0 * e)
+
+    @_njit
+    def _fastest_rate_nb(states, n, prm, has_force, step):
+        # Kernels.fastest_rate in one call (a LAPACK call per state, no Python per state);
+        # complex input because numba's real eigvals refuses complex eigenvalues.
+        jac = np.empty((2 * n, 2 * n))
+        rate = 0.0
+        for k in range(states.shape[0]):
+            _state_jacobian_nb(states[k], n, prm, has_force, step, jac)
+            for ev in np.linalg.eigvals(jac.astype(np.complex128)):
+                rate = max(rate, abs(ev))
+        return rate
+
+    @_njit
     def _sample_nb(node_t, y, dy, ddy, ts, w4, w3, n, prm, has_force, q, qd, qdd, z, zd, psi,
                    hand, hand_vel, hand_acc, cost_j):
         # Septic Hermite of theta and z, quintic of psi, accelerations by forward dynamics,
@@ -971,52 +1010,59 @@ if numba is not None:
         row = np.zeros(m + 1)
         der = np.empty(m + 1)
         ws = np.empty(13 * n + 3 * n * n)
-        pw = np.empty(8)
-        b0 = np.empty(8)
-        b1 = np.empty(8)
-        c0 = np.empty(6)
+        # Per interval, the polynomial coefficients in s of every interpolated column (the
+        # Hermite matrices times the end data); per sample, Horner.
+        coef = np.empty((2 * n, 8))
+        ccoef = np.empty((3 * n, 6))
+        d = np.empty(8)
         i = 0
+        cur = -1
+        h = 1.0
         cost_j[0] = 0.0
         for k in range(ts.size):
             t = ts[k]
             while i < nodes - 2 and node_t[i + 1] <= t:
                 i += 1
-            h = node_t[i + 1] - node_t[i]
+            if i != cur:
+                cur = i
+                h = node_t[i + 1] - node_t[i]
+                h2 = h * h
+                h3 = h2 * h
+                for col in range(2 * n):
+                    src = col if col < n else n + col          # theta_i or z_i in y
+                    src2 = n + col if col < n else 4 * n + col  # theta_dot_i or psi_z_i
+                    for e2 in range(2):
+                        r = i + e2
+                        d[4 * e2] = y[r, src]
+                        d[4 * e2 + 1] = h * dy[r, src]
+                        d[4 * e2 + 2] = h2 * dy[r, src2]
+                        d[4 * e2 + 3] = h3 * ddy[r, src2]
+                    for e in range(8):
+                        acc = 0.0
+                        for j in range(8):
+                            acc += w4[e, j] * d[j]
+                        coef[col, e] = acc
+                for col in range(3 * n):
+                    src = 3 * n + col
+                    for e2 in range(2):
+                        r = i + e2
+                        d[3 * e2] = y[r, src]
+                        d[3 * e2 + 1] = h * dy[r, src]
+                        d[3 * e2 + 2] = h2 * ddy[r, src]
+                    for e in range(6):
+                        acc = 0.0
+                        for j in range(6):
+                            acc += w3[e, j] * d[j]
+                        ccoef[col, e] = acc
             s = (t - node_t[i]) / h
-            pw[0] = 1.0
-            for j in range(1, 8):
-                pw[j] = pw[j - 1] * s
-            for j in range(8):
-                v0 = 0.0
-                v1 = 0.0
-                for e in range(8):
-                    v0 += pw[e] * w4[e, j]
-                    if e > 0:
-                        v1 += e * pw[e - 1] * w4[e, j]
-                b0[j] = v0
-                b1[j] = v1
-            for j in range(6):
-                v0 = 0.0
-                for e in range(6):
-                    v0 += pw[e] * w3[e, j]
-                c0[j] = v0
-            h2 = h * h
-            h3 = h2 * h
             for col in range(2 * n):
-                src = col if col < n else n + col          # theta_i or z_i in y
-                src2 = n + col if col < n else 4 * n + col  # theta_dot_i or psi_z_i
-                d00 = y[i, src]
-                d01 = h * dy[i, src]
-                d02 = h2 * dy[i, src2]
-                d03 = h3 * ddy[i, src2]
-                d10 = y[i + 1, src]
-                d11 = h * dy[i + 1, src]
-                d12 = h2 * dy[i + 1, src2]
-                d13 = h3 * ddy[i + 1, src2]
-                val = (b0[0] * d00 + b0[1] * d01 + b0[2] * d02 + b0[3] * d03
-                       + b0[4] * d10 + b0[5] * d11 + b0[6] * d12 + b0[7] * d13)
-                first = (b1[0] * d00 + b1[1] * d01 + b1[2] * d02 + b1[3] * d03
-                         + b1[4] * d10 + b1[5] * d11 + b1[6] * d12 + b1[7] * d13) / h
+                val = coef[col, 7]
+                first = 7.0 * coef[col, 7]
+                for e in range(6, 0, -1):
+                    val = val * s + coef[col, e]
+                    first = first * s + e * coef[col, e]
+                val = val * s + coef[col, 0]
+                first /= h
                 if col < n:
                     q[k, col] = val
                     qd[k, col] = first
@@ -1024,15 +1070,20 @@ if numba is not None:
                     z[k, col - n] = val
                     zd[k, col - n] = first
             for col in range(3 * n):
-                src = 3 * n + col
-                psi[k, col] = (c0[0] * y[i, src] + c0[1] * h * dy[i, src]
-                               + c0[2] * h2 * ddy[i, src] + c0[3] * y[i + 1, src]
-                               + c0[4] * h * dy[i + 1, src] + c0[5] * h2 * ddy[i + 1, src])
-            for j in range(n):
-                row[j] = q[k, j]
-                row[n + j] = qd[k, j]
-                row[2 * n + j] = z[k, j]
-            _rhs_any(row, der, 0, n, prm, has_force, ws)
+                val = ccoef[col, 5]
+                for e in range(4, -1, -1):
+                    val = val * s + ccoef[col, e]
+                psi[k, col] = val
+            if n == 2:
+                der[n], der[n + 1] = _two_link_nb(q[k, 0], q[k, 1], qd[k, 0], qd[k, 1],
+                                                  z[k, 0], z[k, 1], 0.0, 0.0, 0.0, 0.0, prm,
+                                                  has_force, True)[:2]
+            else:
+                for j in range(n):
+                    row[j] = q[k, j]
+                    row[n + j] = qd[k, j]
+                    row[2 * n + j] = z[k, j]
+                _rhs_any(row, der, 0, n, prm, has_force, ws)
             phi = 0.0
             phid = 0.0
             phidd = 0.0
@@ -1116,6 +1167,28 @@ class Kernels:
         _rhs_batch_nb(y, out, self.model.n, self.model.packed, self.model.has_force)
         return out
 
+    def flow_derivatives(self, t, y, step: float):
+        """
+        Return dY/dt and d^2Y/dt^2 along the flow at states ``y`` (B, 6n + 1), times ``t`` (B,).
+
+        The second derivative is a central difference of the field along the flow,
+        [F(Y + e F(Y)) - F(Y - e F(Y))] / 2e with e = ``step``, s.
+        """
+        y = np.ascontiguousarray(y, dtype=float)
+        rows = y.shape[0]
+        self.nrhs += 3 * rows
+        if self.backend == 'numpy':
+            t = np.broadcast_to(np.asarray(t, dtype=float), (rows,))
+            dy = rhs_numpy(self.model, t, y)
+            both = rhs_numpy(self.model, np.concatenate([t + step, t - step]),
+                             np.concatenate([y + step * dy, y - step * dy]))
+            return dy, (both[:rows] - both[rows:]) / (2.0 * step)
+        dy = np.empty_like(y)
+        ddy = np.empty_like(y)
+        _flow_derivatives_nb(y, float(step), self.model.n, self.model.packed,
+                             self.model.has_force, dy, ddy)
+        return dy, ddy
+
     def fastest_rate(self, states, step: float) -> float:
         """
         Return the largest |eigenvalue| of :meth:`state_jacobian` over ``states``, 1/s.
@@ -1130,9 +1203,9 @@ class Kernels:
         """
         states = np.ascontiguousarray(states, dtype=float)
         if self.backend == 'numba':
-            jac = np.stack([self.state_jacobian(x, step) for x in states])
-        else:
-            jac = self._state_jacobians_numpy(states, step)
+            return float(_fastest_rate_nb(states, self.model.n, self.model.packed,
+                                          self.model.has_force, float(step)))
+        jac = self._state_jacobians_numpy(states, step)
         return float(np.max(np.abs(np.linalg.eigvals(jac))))
 
     def state_jacobian(self, x, step: float) -> np.ndarray:

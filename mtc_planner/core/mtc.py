@@ -12,6 +12,9 @@ class, scipy style, and rejects options the solver does not take:
 * ``'shooting'``: :class:`~mtc_planner.core.shooting.PaperShooting`, the paper's scheme
   (eqs. 5.7 to 5.11, alpha = 0 start, slowdown gamma = 0.4).
 
+With ``'msn'``, a point-to-point movement whose Newton iteration stalls is solved again by
+continuation on the goal posture (:mod:`~mtc_planner.core.continuation`).
+
 :func:`warmup` compiles (or loads from numba's on-disk cache) every compiled kernel, so that
 no request pays for compilation; nodes call it when they start.
 """
@@ -21,8 +24,10 @@ from __future__ import annotations
 import functools
 import inspect
 import time
+import warnings
 
 from mtc_planner.core.arm import Arm
+from mtc_planner.core.continuation import continue_on_goal
 from mtc_planner.core.forces import Spring
 from mtc_planner.core.hamiltonian import HAVE_NUMBA
 from mtc_planner.core.multiple_shooting import MultipleShooting
@@ -64,8 +69,8 @@ def solver_for(problem: MovementProblem, method: str = DEFAULT_METHOD, **options
     return cls(problem, **options)
 
 
-def plan_min_torque_change(problem: MovementProblem, method: str = DEFAULT_METHOD,
-                           **options) -> TorqueChangeResult:
+def plan_min_torque_change(problem: MovementProblem, method: str = DEFAULT_METHOD, *,
+                           continuation: bool = True, **options) -> TorqueChangeResult:
     """
     Plan the minimum torque-change movement of ``problem``.
 
@@ -75,6 +80,11 @@ def plan_min_torque_change(problem: MovementProblem, method: str = DEFAULT_METHO
         The movement.
     method : {'msn', 'shooting'}
         Solver (see the module docstring).
+    continuation : bool
+        With ``'msn'``, when the direct solve of a point-to-point movement does not
+        converge, solve it again by continuation on the goal posture
+        (:func:`~mtc_planner.core.continuation.continue_on_goal`); the result's
+        ``continuation`` then lists the members solved.
     **options
         Keyword options of the solver class (``help(METHODS[method])``).
 
@@ -84,7 +94,21 @@ def plan_min_torque_change(problem: MovementProblem, method: str = DEFAULT_METHO
         ``success`` is False, with a RuntimeWarning, when the solver did not converge.
 
     """
-    return solver_for(problem, method, **options).solve()
+    if (method != MultipleShooting.method or not continuation or problem.n_via
+            or 'initial' in options):
+        return solver_for(problem, method, **options).solve()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter('always', RuntimeWarning)
+        first = solver_for(problem, method, **options).solve()
+    if first.success:
+        return first
+    result = continue_on_goal(
+        problem, first,
+        lambda member, initial: solver_for(member, method, initial=initial, **options).solve())
+    if not result.success:
+        for w in caught:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return result
 
 
 def warmup() -> float:

@@ -44,17 +44,20 @@ multiple shooting with a globalised Newton method:
   sizes; the condensing is one banded forward substitution).
 
 The initial guess is the minimum-jerk movement and its costate
-(:mod:`~mtc_planner.core.initial_guess`). Measured on the paper's movements (2 cores shared
-with other jobs): 0.9 ms for the free 0.5 s movement with numba (2 to 2.5 ms for the large,
-via-point and 1 s movements); with numpy about 5 ms for the free movement and 7 to 10 ms for
-the spring, large and via-point ones (their Newton iterations: 3 to 5, of about 0.6 to 0.9 ms
-each, most of it the fixed cost of the field's array operations).
+(:mod:`~mtc_planner.core.initial_guess`), or a nearby movement's solution (``initial``, used
+by :mod:`~mtc_planner.core.continuation` when the direct solve stalls). Measured on the
+bench movements (2 cores shared with other jobs, ``make bench`` has the figures): about
+0.5 ms for the free 0.5 s movement with numba (0.7 to 1.6 ms for the spring, large and
+via-point movements); with numpy about 5 ms for the free movement and 7 to 10 ms for the
+spring, large and via-point ones (3 to 5 Newton iterations of about 0.6 to 0.9 ms each,
+most of it the fixed cost of the field's array operations).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 import functools
+import math
 import time
 import warnings
 
@@ -62,9 +65,9 @@ import numpy as np
 import scipy.linalg.lapack
 
 from mtc_planner.core.hamiltonian import idx, Kernels, make_kernels, state_size
-from mtc_planner.core.initial_guess import (costate_along, reference_trajectory,
-                                            REFERENCES, SIDES, via_jump_multiplier)
-from mtc_planner.core.msn_compiled import solve_compiled
+from mtc_planner.core.initial_guess import (costate_on_mesh, reference_trajectory,
+                                            REFERENCES, via_jump_multiplier)
+from mtc_planner.core.msn_compiled import nodes_compiled, solve_compiled
 from mtc_planner.core.problem import MovementProblem
 from mtc_planner.core.result import NodeTrajectory, Status, TorqueChangeResult
 from mtc_planner.core.tableaus import TABLEAUS
@@ -74,7 +77,7 @@ __all__ = ['MultipleShooting', 'Layout']
 # Relative forward-difference step for the segment sensitivities: about sqrt(machine eps).
 _FD_STEP = 1.5e-8
 # Default (integrator, max_step) per backend; see the class docstring.
-_DEFAULT_MESH = {'numba': ('dop853', 0.1), 'numpy': ('rk6', 0.04)}
+_DEFAULT_MESH = {'numba': ('dop853', 0.125), 'numpy': ('rk6', 0.04)}
 # Largest product of the step and the fastest rate of the linearised arm: with DOP853 this
 # keeps the relative accuracy near 1e-6 (the paper's arm has rates of 1.5 to 10 /s, so its
 # steps are max_step; a light, viscous third link of 0.003 kg m^2 has 27 /s).
@@ -118,6 +121,10 @@ class Layout:
     @classmethod
     def build(cls, n: int, phase_steps, steps_per_segment: int) -> 'Layout':
         """Split each phase into segments of at most ``steps_per_segment`` steps."""
+        return _layout(int(n), tuple(int(m) for m in phase_steps), int(steps_per_segment))
+
+    @classmethod
+    def _build(cls, n: int, phase_steps, steps_per_segment: int) -> 'Layout':
         phase, steps, first = [], [], []
         for p, m in enumerate(phase_steps):
             start = 0
@@ -127,8 +134,10 @@ class Layout:
                 steps.append(k)
                 first.append(start)
                 start += k
-        return cls(n, len(phase_steps) - 1, np.asarray(phase_steps, dtype=int),
-                   np.array(phase), np.array(steps), np.array(first))
+        # int64: the compiled solver takes these arrays as they are.
+        return cls(n, len(phase_steps) - 1, np.asarray(phase_steps, dtype=np.int64),
+                   np.array(phase, dtype=np.int64), np.array(steps, dtype=np.int64),
+                   np.array(first, dtype=np.int64))
 
     @property
     def segments(self) -> int:
@@ -138,19 +147,19 @@ class Layout:
     @property
     def node_segment(self) -> np.ndarray:
         """Return the segment of every integration node, phase by phase (via times twice)."""
-        return self._node_index()[0]
+        return self._node_index[0]
 
     @property
     def node_step(self) -> np.ndarray:
         """Return the step index, within its segment, of every integration node."""
-        return self._node_index()[1]
+        return self._node_index[1]
 
     @property
     def phase_end_nodes(self) -> np.ndarray:
         """Return the positions of the phases' last nodes among the integration nodes."""
-        return self._node_index()[2]
+        return self._node_index[2]
 
-    @functools.lru_cache(maxsize=1)
+    @functools.cached_property
     def _node_index(self):
         last = np.append(self.seg_phase[1:] != self.seg_phase[:-1], True)
         count = self.seg_steps + last
@@ -186,6 +195,28 @@ class Layout:
     def via_node(self, v: int) -> int:
         """Index of the segment that starts at via point v."""
         return int(np.flatnonzero((self.seg_phase == v + 1) & (self.seg_first == 0))[0])
+
+
+@functools.lru_cache(maxsize=256)
+def _layout(n: int, phase_steps: tuple, steps_per_segment: int) -> Layout:
+    # Layouts are immutable and few (they depend on small integers only): built once each.
+    return Layout._build(n, phase_steps, steps_per_segment)
+
+
+@functools.lru_cache(maxsize=256)
+def _via_nodes(layout: Layout) -> tuple:
+    """Return the index of the segment starting at every via point of ``layout``."""
+    return tuple(layout.via_node(v) for v in range(layout.n_via))
+
+
+@functools.lru_cache(maxsize=256)
+def _band_index(layout: Layout):
+    """Return where the blocks -G_1 .. -G_K-1 go in the banded storage of the condensing."""
+    m, K = 6 * layout.n, layout.segments
+    row, col = np.indices((m, m))
+    offset = (m + row - col).ravel()
+    column = np.arange(K - 1)[:, None] * m + col.ravel()
+    return offset[None, :], column
 
 
 def _forward_substitution(band, rhs):
@@ -240,10 +271,11 @@ class MultipleShooting:
         Fixed-step scheme (see :mod:`~mtc_planner.core.tableaus`); by default DOP853 for the
         numba backend and RK6 for numpy (see ``steps_per_segment``).
     max_step : float, optional
-        Largest integration step, s; by default 0.1 s with DOP853 and 40 ms with RK6, both
-        within about 1e-5 of the converged C_T and 2e-3 mm of the hand path on the paper's
-        movements. The step is also kept below 1 / (fastest rate of the arm's linearised
-        dynamics at the ends).
+        Largest integration step, s; by default 0.125 s with DOP853 and 40 ms with RK6,
+        both within about 1e-5 of the converged C_T and 2e-3 mm of the hand path on the
+        paper's movements (DOP853 at 0.125 s: at most 3.7e-4 mm and 3e-7 in C_T from a
+        20 ms mesh over all 16). The step is also kept below 1 / (fastest rate of the arm's
+        linearised dynamics at the ends).
     min_steps : int
         Fewest integration steps per phase.
     steps_per_segment : int or None
@@ -259,6 +291,11 @@ class MultipleShooting:
         variable-group scales of the initial guess: for joint angles, rad).
     maxiter : int
         Newton iteration limit.
+    initial : TorqueChangeResult, optional
+        A solution of a nearby point-to-point problem (same arm size and duration, no via
+        points) whose state and costate start the Newton iteration instead of the
+        minimum-jerk guess (:mod:`~mtc_planner.core.continuation` uses it). The scales of
+        the unknowns, and so the meaning of ``tol``, still come from the minimum-jerk guess.
 
     """
 
@@ -267,10 +304,25 @@ class MultipleShooting:
     def __init__(self, problem: MovementProblem, *, integrator=None, max_step=None,
                  min_steps: int = 3, steps_per_segment=None,
                  backend: str = 'auto', reference: str = 'joint', tol: float = 1e-9,
-                 maxiter: int = 50):
+                 maxiter: int = 50, initial: TorqueChangeResult = None):
         """Validate the options and build the mesh, the kernels and the initial guess."""
         if not isinstance(problem, MovementProblem):
             raise ValueError(f'problem must be a MovementProblem, got {type(problem).__name__}')
+        if initial is not None:
+            if not isinstance(initial, TorqueChangeResult):
+                raise ValueError('initial must be a TorqueChangeResult, got '
+                                 f'{type(initial).__name__}')
+            if problem.n_via or initial.problem.n_via:
+                raise ValueError('initial is for point-to-point movements; this one has '
+                                 f'{problem.n_via} via point(s), initial '
+                                 f'{initial.problem.n_via}')
+            if initial.problem.n != problem.n or initial.problem.duration != problem.duration:
+                raise ValueError(f'initial must be a movement of n={problem.n} joints and '
+                                 f'duration {problem.duration} s, got n={initial.problem.n} '
+                                 f'and {initial.problem.duration} s')
+            if not np.all(np.isfinite(initial.nodes.y)):
+                raise ValueError('initial has non-finite states')
+        self.initial = initial
         if integrator is not None and integrator not in TABLEAUS:
             raise ValueError(f'integrator must be one of {sorted(TABLEAUS)}, got {integrator!r}')
         if max_step is not None and not (np.isfinite(max_step) and max_step > 0):
@@ -311,27 +363,30 @@ class MultipleShooting:
         ref = reference_trajectory(prob, self.reference_kind)
         bounds = np.concatenate([[0.0], ref.via_times, [prob.duration]])
         step = min(self.max_step, _STEP_RATE / self._rate())
-        phase_steps = [max(self.min_steps, int(np.ceil(d / step - 1e-9)))
-                       for d in np.diff(bounds)]
+        edges = bounds.tolist()
+        phase_steps = [max(self.min_steps, math.ceil((b - a) / step - 1e-9))
+                       for a, b in zip(edges[:-1], edges[1:])]
         lay = Layout.build(n, phase_steps, self.steps_per_segment)
         self.layout, self.reference = lay, ref
-        times, sides, first_row = self._guess_times(bounds)
-        guess = costate_along(prob, ref, self.kernels, times, sides)
+        guess, first_row = costate_on_mesh(prob, ref, self.kernels, bounds, lay.phase_steps)
         # Variable-group scales from the guess over the whole movement (joint angles: 1 rad).
         # (theta_dot, z, psi_theta, psi_thetadot, psi_z): largest magnitude over the guess;
         # the torques' scale is at least the holding torques.
         group = np.abs(guess[:, :6 * n]).reshape(-1, 6, n).max(axis=(0, 2))
-        group[2] = max(group[2], np.max(np.abs(prob.x0[idx.z(n)])),
-                       np.max(np.abs(prob.xf[idx.z(n)])))
+        ends = np.abs(np.concatenate([prob.x0[idx.z(n)], prob.xf[idx.z(n)]]))
+        group[2] = max(group[2], ends.max())
         group[0] = 1.0
         self.scale = np.repeat(np.maximum(group, 1e-12), n)
         length = float(np.max(prob.arm.effective_params.length))
         self.via_scale = np.array([length, length, self.scale[n] * self.scale[3 * n]])
-        w = np.zeros(lay.size)
+        w = np.empty(lay.size)
+        if self.initial is not None:
+            return self._initial_unknowns(w, bounds)
         w[lay.psi0()] = guess[0, idx.psi(n)]
-        for k in range(1, lay.segments):
-            row = first_row[lay.seg_phase[k]] + lay.seg_first[k]
-            w[lay.node(k)] = guess[row, idx.state_costate(n)]
+        if lay.segments > 1:
+            rows = first_row[lay.seg_phase[1:]] + lay.seg_first[1:]
+            w[lay.node(1).start:lay.node(lay.segments - 1).stop] = \
+                guess[rows, :6 * n].ravel()
         for v in range(lay.n_via):
             right = guess[first_row[v + 1]]
             left = guess[first_row[v + 1] - 1]
@@ -340,21 +395,16 @@ class MultipleShooting:
             w[lay.via_time(v)] = ref.via_times[v]
         return w
 
-    def _guess_times(self, bounds):
-        """
-        Return the times and stencil sides of the guess rows and each phase's first row.
-
-        One row per integration step node of every phase (a via time has two rows, the end
-        of one phase and the start of the next).
-        """
-        times, sides, first = [], [], [0]
-        for p, m in enumerate(self.layout.phase_steps):
-            times.append(np.linspace(bounds[p], bounds[p + 1], m + 1))
-            code = np.full(m + 1, SIDES['central'])
-            code[0], code[-1] = SIDES['forward'], SIDES['backward']
-            sides.append(code)
-            first.append(first[-1] + m + 1)
-        return np.concatenate(times), np.concatenate(sides), np.array(first[:-1])
+    def _initial_unknowns(self, w, bounds):
+        """Fill ``w`` from :attr:`initial` sampled at the segment starts (no via points)."""
+        lay, n = self.layout, self.problem.n
+        t0 = bounds[0] + lay.seg_first * (bounds[1] - bounds[0]) / lay.phase_steps[0]
+        smp = self.initial.nodes.sample(t0)
+        rows = np.concatenate([smp['q'], smp['qd'], smp['z'], smp['psi']], axis=1)
+        w[lay.psi0()] = rows[0, idx.psi(n)]
+        if lay.segments > 1:
+            w[lay.node(1).start:lay.node(lay.segments - 1).stop] = rows[1:].ravel()
+        return w
 
     def _rate(self) -> float:
         """
@@ -436,7 +486,7 @@ class MultipleShooting:
         jumps = {}
         length = self.kernels.model.length
         via_rows = np.zeros((lay.n_via, 3))
-        for v, k in enumerate(self._via_nodes()):
+        for v, k in enumerate(_via_nodes(self.layout)):
             nu = w[lay.nu(v)]
             jt_nu, hess = _jt_nu_and_hessian(length, y_end[k - 1, idx.theta(n)], nu)
             defects[k - 1, idx.psi_theta(n)] += jt_nu
@@ -531,7 +581,7 @@ class MultipleShooting:
             extra[:] = ev['sens_h'][:, :, None] * dh[lay.seg_phase][:, None, :]
         ti, pt = idx.theta(n), idx.psi_theta(n)
         length = self.kernels.model.length
-        for v, node in enumerate(self._via_nodes()):
+        for v, node in enumerate(_via_nodes(self.layout)):
             k = node - 1                             # the segment ending at via point v
             hess = ev['jump_hess'][v]
             gain[k, pt] += hess @ gain[k, ti]
@@ -541,7 +591,7 @@ class MultipleShooting:
         # The recursion is a block-bidiagonal lower-triangular system in (Y_1 .. Y_K) with
         # unit diagonal and -G_k below it, solved by banded forward substitution.
         band = np.zeros((2 * m, K * m))
-        offset, column = self._band_index()
+        offset, column = _band_index(self.layout)
         band[offset, column] = -gain[1:].reshape(K - 1, m * m)
         a_nodes = np.empty((K + 1, m, nz))
         a_nodes[0] = 0.0
@@ -550,7 +600,7 @@ class MultipleShooting:
         a_nodes[1:] = _forward_substitution(band, extra.reshape(K * m, nz)).reshape(K, m, nz)
         rows = [a_nodes[K, idx.x(n)]]
         via = []
-        for v, k in enumerate(self._via_nodes()):
+        for v, k in enumerate(_via_nodes(self.layout)):
             a_k = a_nodes[k]
             start = ev['starts'][k]
             qv, qd = start[ti], start[idx.theta_dot(n)]
@@ -563,20 +613,6 @@ class MultipleShooting:
             rows.append(h_row[None, :])
             via.append((k, jac, hess_qd, jt_nu))
         return {'band': band, 'a_nodes': a_nodes, 'via': via, 'matrix': np.vstack(rows)}
-
-    @functools.lru_cache(maxsize=1)
-    def _via_nodes(self):
-        """Return the index of the segment starting at every via point (tuple)."""
-        return tuple(self.layout.via_node(v) for v in range(self.layout.n_via))
-
-    @functools.lru_cache(maxsize=1)
-    def _band_index(self):
-        """Return where the blocks -G_1 .. -G_K-1 go in the banded storage of the condensing."""
-        m, K = 6 * self.problem.n, self.layout.segments
-        row, col = np.indices((m, m))
-        offset = (m + row - col).ravel()
-        column = np.arange(K - 1)[:, None] * m + col.ravel()
-        return offset[None, :], column
 
     def _max_alpha(self, w, step):
         """Return the largest step fraction keeping every phase above half its duration."""
@@ -722,8 +758,12 @@ class MultipleShooting:
     def _nodes(self, w, ev) -> NodeTrajectory:
         """Return every integration step's state at the solution, phase by phase."""
         lay, n = self.layout, self.problem.n
-        starts, t0, h = self._starts(w)
         bounds = self._bounds(w)
+        if self.kernels.backend == 'numba':
+            t, y, dy, ddy = nodes_compiled(self, w, NodeTrajectory.flow_step(bounds[-1]))
+            return NodeTrajectory(t=t, y=y, dy=dy, ddy=ddy, via_times=bounds[1:-1],
+                                  kernels=self.kernels)
+        starts, t0, h = self._starts(w)
         if np.all(lay.seg_steps == 1):
             traj = np.stack([starts, ev['y_end']], axis=1)
         else:
