@@ -240,14 +240,7 @@ def rhs_numpy(model: KernelModel, t, y):
     """
     n = model.n
     if n == 2 and model.force is None:
-        out = np.empty_like(y)
-        parts = _two_link_field(*(y[:, i] for i in range(10)), model.packed, model.has_force)
-        out[:, 0:2] = y[:, 2:4]
-        out[:, 4:6] = y[:, 10:12]
-        for i, col in enumerate((2, 3, 6, 7, 8, 9, 10, 11)):
-            out[:, col] = parts[i]
-        out[:, 12] = 0.5 * (y[:, 10] * y[:, 10] + y[:, 11] * y[:, 11])
-        return out
+        return np.ascontiguousarray(_two_link_columns(model, np.ascontiguousarray(y.T)).T)
     rng = range(n)
     c, beta, length, visc = model.c, model.beta, model.length, model.visc
     gx, gy = model.gravity
@@ -354,6 +347,167 @@ def rhs_numpy(model: KernelModel, t, y):
     return out
 
 
+@functools.lru_cache(maxsize=64)
+def _two_link_constants(model: KernelModel):
+    """Return the two-link field's coefficients as Python floats (cheap numpy scalars)."""
+    (c00, c01, _, c11, beta0, beta1, len0, len1, visc0, visc1, gx, gy,
+     *spring) = (float(v) for v in model.packed)
+    kp, anchor, kv = np.reshape(spring[:4], (2, 2)), np.array(spring[4:6]), \
+        np.reshape(spring[6:], (2, 2))
+    return {'c00': c00, 'c01': c01, 'c11': c11, 'csum': c00 + c11, 'visc0': visc0,
+            'visc1': visc1, 'len0': len0, 'len1': len1,
+            'gravity': (gx != 0.0 or gy != 0.0),
+            'bgx0': beta0 * gx, 'bgy0': beta0 * gy, 'bgx1': beta1 * gx, 'bgy1': beta1 * gy,
+            'kp': [[float(v) for v in r] for r in kp], 'kv': [[float(v) for v in r] for r in kv],
+            'kp_cross': bool(kp[0, 1] != 0.0 or kp[1, 0] != 0.0), 'kv_any': bool(np.any(kv)),
+            'offset': [float(v) for v in -(kp @ anchor)]}
+
+
+def _two_link_columns(model: KernelModel, yt, out=None):
+    """
+    Return dY/dt of a two-link arm with a linear (or no) hand force, as rows (numpy backend).
+
+    ``yt`` (13, B) holds the augmented states as rows (components on axis 0, so every
+    operand is a contiguous row); returns (13, B), written to ``out`` if given. The same field as
+    :func:`_two_link_field`, rearranged for fewer array operations, whose fixed cost
+    dominates at the batch sizes of the solvers: without gravity and hand force the field
+    depends on theta_2 only (rotation invariance), so dpsi_theta_1/dt = 0, and the terms in
+    c_00 of dpsi_theta/dt cancel.
+    """
+    k = _two_link_constants(model)
+    th1, th2, w1, w2, z1, z2, pth1, pth2, pw1, pw2, pz1, pz2 = yt[:12]
+    c01, c11 = k['c01'], k['c11']
+    c2, s2 = np.cos(th2), np.sin(th2)
+    d01 = c01 * c2                 # D_01 = c_01 cos(phi_0 - phi_1)
+    sc = c01 * s2                  # -S_01
+    pd1 = w1 + w2
+    q0, q1 = w1 * w1, pd1 * pd1
+    n1 = sc * q0
+    r0 = z1 - k['visc0'] * w1 + sc * (q1 - q0)
+    r1 = z2 - k['visc1'] * w2 - n1
+    extra = k['gravity'] or model.has_force
+    if extra:
+        cp0, sp0 = np.cos(th1), np.sin(th1)
+        phi1 = th1 + th2
+        cp1, sp1 = np.cos(phi1), np.sin(phi1)
+        e0 = e1 = 0.0
+        if k['gravity']:
+            e0 = k['bgx0'] * sp0 - k['bgy0'] * cp0
+            e1 = k['bgx1'] * sp1 - k['bgy1'] * cp1
+        if model.has_force:
+            len0, len1 = k['len0'], k['len1']
+            lc0, ls0, lc1, ls1 = len0 * cp0, len0 * sp0, len1 * cp1, len1 * sp1
+            px, py = lc0 + lc1, ls0 + ls1
+            (kp00, kp01), (kp10, kp11) = k['kp']
+            (kv00, kv01), (kv10, kv11) = k['kv']
+            off = k['offset']
+            # A spring has no damping and an isotropic stiffness: skip the zero terms.
+            fx = kp00 * px + off[0]
+            fy = kp11 * py + off[1]
+            if k['kp_cross']:
+                fx = fx + kp01 * py
+                fy = fy + kp10 * px
+            if k['kv_any']:
+                vx = -(ls0 * w1 + ls1 * pd1)
+                vy = lc0 * w1 + lc1 * pd1
+                fx = fx + (kv00 * vx + kv01 * vy)
+                fy = fy + (kv10 * vx + kv11 * vy)
+            e0 = e0 - (lc0 * fy - ls0 * fx)
+            e1 = e1 - (lc1 * fy - ls1 * fx)
+        r0 = r0 - e0 - e1
+        r1 = r1 - e1
+    out = np.empty(yt.shape) if out is None else out
+    # M^-1 = ((c11, -m01), (-m01, m00)) / det M, det M = c00 c11 - d01^2.
+    inv = 1.0 / (k['c00'] * c11 - d01 * d01)
+    m01 = (d01 + c11) * inv
+    m00 = (k['csum'] + 2.0 * d01) * inv
+    c11 = c11 * inv
+    a0 = np.subtract(c11 * r0, m01 * r1, out=out[2])
+    a1 = np.subtract(m00 * r1, m01 * r0, out=out[3])
+    l0 = c11 * pw1 - m01 * pw2
+    l1 = m00 * pw2 - m01 * pw1
+    f1 = a0 + a1
+    big1 = l0 + l1
+    base = sc * (l0 * f1 + a0 * big1) + d01 * (l0 * q1 - q0 * big1)
+    sc2 = 2.0 * sc
+    g0 = sc2 * (w1 * big1)
+    g1 = sc2 * (pd1 * l0)           # minus the gyroscopic term of joint 2
+    out[0:2] = yt[2:4]
+    out[4:6] = yt[10:12]
+    if extra:
+        v0 = base
+        v1 = -base
+        if k['gravity']:
+            v0 = v0 + l0 * (k['bgx0'] * cp0 + k['bgy0'] * sp0)
+            v1 = v1 + big1 * (k['bgx1'] * cp1 + k['bgy1'] * sp1)
+        if model.has_force:
+            wx = -(l0 * ls0 + big1 * ls1)
+            wy = l0 * lc0 + big1 * lc1
+            wkp0, wkp1 = wx * kp00, wy * kp11
+            if k['kp_cross']:
+                wkp0, wkp1 = wkp0 + wy * kp10, wkp1 + wx * kp01
+            v0 = v0 + (l0 * (lc0 * fx + ls0 * fy) - (lc0 * wkp1 - ls0 * wkp0))
+            v1 = v1 + (big1 * (lc1 * fx + ls1 * fy) - (lc1 * wkp1 - ls1 * wkp0))
+            if k['kv_any']:
+                wkv0, wkv1 = wx * kv00 + wy * kv10, wx * kv01 + wy * kv11
+                v0 = v0 + w1 * (lc0 * wkv0 + ls0 * wkv1)
+                v1 = v1 + pd1 * (lc1 * wkv0 + ls1 * wkv1)
+                g0 = g0 - (lc0 * wkv1 - ls0 * wkv0)
+                g1 = g1 + (lc1 * wkv1 - ls1 * wkv0)
+        np.add(v0, v1, out=out[6])
+        out[7] = v1
+    else:
+        out[6] = 0.0
+        np.negative(base, out=out[7])
+    np.add(k['visc0'] * l0 - pth1, g0 - g1, out=out[8])
+    np.subtract(k['visc1'] * l1 - pth2, g1, out=out[9])
+    np.negative(l0, out=out[10])
+    np.negative(l1, out=out[11])
+    cost = np.multiply(pz1, pz1, out=out[12])
+    cost += pz2 * pz2
+    cost *= 0.5
+    return out
+
+
+def _two_link_inverse_dynamics(model: KernelModel, q, qd, qdd):
+    """
+    Return the torques z (N, 2), N m, and inertia matrices M (N, 2, 2) of a two-link arm.
+
+    ``q``, ``qd``, ``qdd`` (N, 2) in rad, rad/s, rad/s^2; a linear (or no) hand force. The
+    closed form of the module docstring: z = T^T G + B theta_dot, M = T^T D T.
+    """
+    k = _two_link_constants(model)
+    c01, c11 = k['c01'], k['c11']
+    q1, w0, w1 = q[:, 1], qd[:, 0], qd[:, 0] + qd[:, 1]
+    a0, a1 = qdd[:, 0], qdd[:, 0] + qdd[:, 1]
+    d01, sc = c01 * np.cos(q1), c01 * np.sin(q1)
+    g0 = k['c00'] * a0 + d01 * a1 - sc * (w1 * w1)
+    g1 = d01 * a0 + c11 * a1 + sc * (w0 * w0)
+    if k['gravity'] or model.has_force:
+        phi0, phi1 = q[:, 0], q[:, 0] + q1
+        cp0, sp0, cp1, sp1 = np.cos(phi0), np.sin(phi0), np.cos(phi1), np.sin(phi1)
+        if k['gravity']:
+            g0 = g0 + (k['bgx0'] * sp0 - k['bgy0'] * cp0)
+            g1 = g1 + (k['bgx1'] * sp1 - k['bgy1'] * cp1)
+        if model.has_force:
+            lc0, ls0 = k['len0'] * cp0, k['len0'] * sp0
+            lc1, ls1 = k['len1'] * cp1, k['len1'] * sp1
+            hand = np.stack([lc0 + lc1, ls0 + ls1], axis=1) - model.anchor
+            vel = np.stack([-(ls0 * w0 + ls1 * w1), lc0 * w0 + lc1 * w1], axis=1)
+            force = hand @ model.kp.T + vel @ model.kv.T
+            fx, fy = force[:, 0], force[:, 1]
+            g0 = g0 - (lc0 * fy - ls0 * fx)
+            g1 = g1 - (lc1 * fy - ls1 * fx)
+    z = np.empty_like(q)
+    z[:, 0] = g0 + g1 + k['visc0'] * qd[:, 0]
+    z[:, 1] = g1 + k['visc1'] * qd[:, 1]
+    mass = np.empty(q.shape + (2,))
+    mass[:, 0, 0] = (k['csum'] + 2.0 * d01)
+    mass[:, 0, 1] = mass[:, 1, 0] = d01 + c11
+    mass[:, 1, 1] = c11
+    return z, mass
+
+
 def integrate_numpy(model: KernelModel, y0, t0, h, nsteps, tableau: Tableau, record=False):
     """
     Integrate a batch with a fixed-step explicit Runge-Kutta scheme (numpy backend).
@@ -380,30 +534,50 @@ def integrate_numpy(model: KernelModel, y0, t0, h, nsteps, tableau: Tableau, rec
         Row b is valid up to index nsteps[b].
 
     """
-    y = np.array(y0, dtype=float)
-    t = np.array(t0, dtype=float)
+    # The stages run on the transposed batch (components on axis 0): every operand of the
+    # field is then a contiguous row.
+    y = np.array(np.asarray(y0, dtype=float).T, order='C')
     nsteps = np.asarray(nsteps)
     kmax = int(nsteps.max()) if nsteps.size else 0
-    traj = np.empty((y.shape[0], kmax + 1, y.shape[1])) if record else None
+    traj = np.empty((kmax + 1,) + y.shape) if record else None
     if record:
-        traj[:, 0] = y
-    hc = np.asarray(h, dtype=float)[:, None]
-    uniform = bool(np.all(nsteps == kmax))
-    a, b, c = tableau.a, tableau.b, tableau.c
+        traj[0] = y
+    h = np.asarray(h, dtype=float)
+    if h.size and h.min() == h.max():
+        h = float(h.flat[0])                 # scalar steps fold into the tableau's rows
+    else:
+        h = np.ascontiguousarray(np.broadcast_to(h, y.shape))
+    stages = tableau.stages
+    ks = np.empty((stages,) + y.shape)
+    flat = ks.reshape(stages, -1)
+    if model.n == 2 and model.force is None:
+        def field(k, i, y_stage):
+            _two_link_columns(model, y_stage, out=ks[i])
+    else:
+        # Only a general hand force reads the time.
+        t_first = np.asarray(t0, dtype=float)
+
+        def field(k, i, y_stage):
+            t = t_first + (k + tableau.c[i]) * np.broadcast_to(h, y.shape)[0]
+            ks[i] = rhs_numpy(model, t, y_stage.T).T
+    scalar = isinstance(h, float)
+    a = [tableau.a[i, :i] * (h if scalar else 1.0) for i in range(stages)]
+    b = tableau.b * (h if scalar else 1.0)
+    uniform = not nsteps.size or nsteps.min() == kmax
     for k in range(kmax):
-        ks = []
-        for i in range(tableau.stages):
-            yi = y
-            for j in range(i):
-                if a[i, j] != 0.0:
-                    yi = yi + (a[i, j] * hc) * ks[j]
-            ks.append(rhs_numpy(model, t + c[i] * hc[:, 0], yi))
-        step = hc * sum(b[i] * ks[i] for i in range(tableau.stages) if b[i] != 0.0)
-        y = y + step if uniform else y + np.where((k < nsteps)[:, None], step, 0.0)
-        t = t + hc[:, 0]
+        field(k, 0, y)
+        for i in range(1, stages):
+            # One matrix product per stage combines the earlier stages.
+            combined = (a[i] @ flat[:i]).reshape(y.shape)
+            field(k, i, y + (combined if scalar else h * combined))
+        step = (b @ flat).reshape(y.shape)
+        if not scalar:
+            step *= h
+        y = y + (step if uniform else np.where(nsteps > k, step, 0.0))
         if record:
-            traj[:, k + 1] = y
-    return (y, traj) if record else y
+            traj[k + 1] = y
+    y_end = np.ascontiguousarray(y.T)
+    return (y_end, np.ascontiguousarray(traj.transpose(2, 0, 1))) if record else y_end
 
 
 def _two_link_field(th1, th2, w1, w2, z1, z2, pth1, pth2, pw1, pw2, prm, has_force,
@@ -1031,7 +1205,7 @@ class Kernels:
         if self.backend == 'numba':
             return float(_fastest_rate_nb(states, self.model.n, self.model.packed,
                                           self.model.has_force, float(step)))
-        jac = np.stack([self.state_jacobian(x, step) for x in states])
+        jac = self._state_jacobians_numpy(states, step)
         return float(np.max(np.abs(np.linalg.eigvals(jac))))
 
     def state_jacobian(self, x, step: float) -> np.ndarray:
@@ -1047,12 +1221,19 @@ class Kernels:
             _state_jacobian_nb(np.ascontiguousarray(x, dtype=float), n, self.model.packed,
                                self.model.has_force, step, jac)
             return jac
-        rows = np.zeros((2 * m, 6 * n + 1))
-        rows[:, :3 * n] = x
-        rows[:m, :m] += step * np.eye(m)
-        rows[m:, :m] -= step * np.eye(m)
-        out = self.rhs(np.zeros(2 * m), rows)[:, :m]
-        return (out[:m] - out[m:]).T / (2.0 * step)
+        return self._state_jacobians_numpy(np.asarray(x, dtype=float)[None], step)[0]
+
+    def _state_jacobians_numpy(self, states, step: float) -> np.ndarray:
+        """Return :meth:`state_jacobian` at every row of ``states`` (k, 3n), in one batch."""
+        n = self.model.n
+        m = 2 * n
+        rows = np.zeros((len(states), 2, m, 6 * n + 1))
+        rows[..., :3 * n] = states[:, None, None, :]
+        rows[:, 0, :, :m] += step * np.eye(m)
+        rows[:, 1, :, :m] -= step * np.eye(m)
+        out = self.rhs(np.zeros(rows.size // rows.shape[-1]),
+                       rows.reshape(-1, 6 * n + 1))[:, :m].reshape(len(states), 2, m, m)
+        return (out[:, 0] - out[:, 1]).transpose(0, 2, 1) / (2.0 * step)
 
     def inverse_dynamics(self, arm: Arm, t, q, qd, qdd):
         """
@@ -1069,6 +1250,9 @@ class Kernels:
 
         """
         if self.backend == 'numpy':
+            if self.model.n == 2 and self.model.linear:
+                return _two_link_inverse_dynamics(self.model, *(np.asarray(a, dtype=float)
+                                                                for a in (q, qd, qdd)))
             return arm.inverse_dynamics(q, qd, qdd, t), arm.inertia_matrix(q)
         q, qd, qdd = (np.ascontiguousarray(a, dtype=float) for a in (q, qd, qdd))
         z = np.empty_like(q)
@@ -1083,14 +1267,16 @@ class Kernels:
 
         ``t0``, ``h`` and ``nsteps`` broadcast to shape (B,).
         """
+        rows = len(y0)
+        if self.backend == 'numpy':
+            nsteps = np.broadcast_to(nsteps, (rows,))
+            self.nrhs += tableau.stages * int(nsteps.sum())
+            return integrate_numpy(self.model, y0, np.broadcast_to(t0, (rows,)),
+                                   np.broadcast_to(h, (rows,)), nsteps, tableau, record)
         y0 = np.ascontiguousarray(y0, dtype=float)
-        rows = y0.shape[0]
         nsteps = np.ascontiguousarray(np.broadcast_to(nsteps, (rows,)), dtype=np.int64)
         h = np.ascontiguousarray(np.broadcast_to(h, (rows,)), dtype=float)
         self.nrhs += tableau.stages * int(nsteps.sum())
-        if self.backend == 'numpy':
-            t0 = np.broadcast_to(np.asarray(t0, dtype=float), (rows,))
-            return integrate_numpy(self.model, y0, t0, h, nsteps, tableau, record)
         y_end = np.empty_like(y0)
         kmax = int(nsteps.max()) if rows else 0
         traj = np.empty((rows, kmax + 1, y0.shape[1]) if record else (1, 1, 1))

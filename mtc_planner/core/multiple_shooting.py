@@ -34,19 +34,23 @@ multiple shooting with a globalised Newton method:
   nonlinearity. It is affine invariant, so the badly scaled residuals of the state-costate
   system do not mislead it as a residual-norm line search can. When a full step is tried its
   sensitivities are integrated together with it, so an accepted full step costs one batch.
-  With numba, once the contraction is fast (simplified correction below a tenth of the step)
-  the Jacobian is kept and the next steps are simplified Newton steps (one cheap batch each).
+  Once the contraction is fast (simplified correction below a tenth of the step) the Jacobian
+  is kept and the next steps are simplified Newton steps (one cheap batch each).
 * **Backends.** With numba the whole iteration runs compiled
   (:mod:`~mtc_planner.core.msn_compiled`; DOP853, two steps per segment, its cost is the
-  number of integrated rows); with numpy it runs here, vectorised over the segments (RK4 at
-  12.5 ms, one step per segment, its cost is the number of vectorised calls, four a batch).
+  number of integrated rows); with numpy it runs here, vectorised over the segments
+  (Butcher's sixth-order RK6 at 40 ms, one step per segment: its cost is the number of
+  vectorised calls, seven a batch, whose fixed cost exceeds that of the rows at these batch
+  sizes; the condensing is one banded forward substitution).
 
 The initial guess is the minimum-jerk movement and its costate
 (:mod:`~mtc_planner.core.initial_guess`), or a nearby movement's solution (``initial``, used
 by :mod:`~mtc_planner.core.continuation` when the direct solve stalls). Measured on the
 bench movements (2 cores shared with other jobs, ``make bench`` has the figures): about
 0.5 ms for the free 0.5 s movement with numba (0.7 to 1.6 ms for the spring, large and
-via-point movements).
+via-point movements); with numpy about 5 ms for the free movement and 7 to 10 ms for the
+spring, large and via-point ones (3 to 5 Newton iterations of about 0.6 to 0.9 ms each,
+most of it the fixed cost of the field's array operations).
 """
 
 from __future__ import annotations
@@ -58,6 +62,7 @@ import time
 import warnings
 
 import numpy as np
+import scipy.linalg.lapack
 
 from mtc_planner.core.hamiltonian import idx, Kernels, make_kernels, state_size
 from mtc_planner.core.initial_guess import (costate_on_mesh, reference_trajectory,
@@ -72,7 +77,7 @@ __all__ = ['MultipleShooting', 'Layout']
 # Relative forward-difference step for the segment sensitivities: about sqrt(machine eps).
 _FD_STEP = 1.5e-8
 # Default (integrator, max_step) per backend; see the class docstring.
-_DEFAULT_MESH = {'numba': ('dop853', 0.125), 'numpy': ('rk4', 0.0125)}
+_DEFAULT_MESH = {'numba': ('dop853', 0.125), 'numpy': ('rk6', 0.04)}
 # Largest product of the step and the fastest rate of the linearised arm: with DOP853 this
 # keeps the relative accuracy near 1e-6 (the paper's arm has rates of 1.5 to 10 /s, so its
 # steps are max_step; a light, viscous third link of 0.003 kg m^2 has 27 /s).
@@ -198,11 +203,54 @@ def _layout(n: int, phase_steps: tuple, steps_per_segment: int) -> Layout:
     return Layout._build(n, phase_steps, steps_per_segment)
 
 
-def _jt_nu_and_hessian(arm, q, nu):
-    """Return J(q)^T nu (n,) and its symmetric derivative d(J^T nu)/dq (n, n)."""
-    length = arm.effective_params.length
+@functools.lru_cache(maxsize=256)
+def _via_nodes(layout: Layout) -> tuple:
+    """Return the index of the segment starting at every via point of ``layout``."""
+    return tuple(layout.via_node(v) for v in range(layout.n_via))
+
+
+@functools.lru_cache(maxsize=256)
+def _band_index(layout: Layout):
+    """Return where the blocks -G_1 .. -G_K-1 go in the banded storage of the condensing."""
+    m, K = 6 * layout.n, layout.segments
+    row, col = np.indices((m, m))
+    offset = (m + row - col).ravel()
+    column = np.arange(K - 1)[:, None] * m + col.ravel()
+    return offset[None, :], column
+
+
+def _forward_substitution(band, rhs):
+    """
+    Solve a unit lower-triangular banded system (LAPACK dtbtrs).
+
+    ``band`` (kd + 1, N) in LAPACK's lower band storage (row 0, the diagonal, is not read),
+    ``rhs`` (N, r); returns (N, r).
+    """
+    x, _ = scipy.linalg.lapack.dtbtrs(band, rhs, uplo='L', diag='U')
+    return x
+
+
+def _hand_and_jacobian(length, q):
+    """
+    Return the hand position p(q) (2,), m, and Jacobian J(q) (2, n), m/rad, of a planar arm.
+
+    ``length`` (n,) the link lengths, m (the arm's effective ones); ``q`` (n,) rad. The same
+    kinematics as :class:`~mtc_planner.core.arm.Arm`, without its argument checks (these run
+    on every Newton step).
+    """
     phi = np.cumsum(q)
-    jt_nu = arm.jacobian(q).T @ nu
+    jac = np.empty((2, q.size))
+    # J[:, i] = sum_{k >= i} L_k e'(phi_k); its first column sums the whole arm, so p is in it.
+    jac[0] = np.cumsum((-length * np.sin(phi))[::-1])[::-1]
+    jac[1] = np.cumsum((length * np.cos(phi))[::-1])[::-1]
+    return np.array([jac[1, 0], -jac[0, 0]]), jac
+
+
+def _jt_nu_and_hessian(length, q, nu):
+    """Return J(q)^T nu (n,) and its symmetric derivative d(J^T nu)/dq (n, n)."""
+    phi = np.cumsum(q)
+    _, jac = _hand_and_jacobian(length, q)
+    jt_nu = jac.T @ nu
     # (J^T nu)_i = sum_{k >= i} L_k e'(phi_k) . nu, so d/dtheta_j sums -L_k e(phi_k) . nu
     # over k >= max(i, j): T^T diag(w) T with w_k = -L_k e_k . nu.
     w = -length * (np.cos(phi) * nu[0] + np.sin(phi) * nu[1])
@@ -219,12 +267,12 @@ class MultipleShooting:
     ----------
     problem : MovementProblem
         The movement.
-    integrator : {'dop853', 'rk4'}, optional
+    integrator : {'dop853', 'rk6', 'rk4'}, optional
         Fixed-step scheme (see :mod:`~mtc_planner.core.tableaus`); by default DOP853 for the
-        numba backend and RK4 for numpy (see ``steps_per_segment``).
+        numba backend and RK6 for numpy (see ``steps_per_segment``).
     max_step : float, optional
-        Largest integration step, s; by default 0.125 s with DOP853 and 12.5 ms with RK4,
-        both within about 1e-5 of the converged C_T and 1e-3 mm of the hand path on the
+        Largest integration step, s; by default 0.125 s with DOP853 and 40 ms with RK6,
+        both within about 1e-5 of the converged C_T and 2e-3 mm of the hand path on the
         paper's movements (DOP853 at 0.125 s: at most 3.7e-4 mm and 3e-7 in C_T from a
         20 ms mesh over all 16). The step is also kept below 1 / (fastest rate of the arm's
         linearised dynamics at the ends).
@@ -232,7 +280,7 @@ class MultipleShooting:
         Fewest integration steps per phase.
     steps_per_segment : int or None
         Steps per shooting segment; None picks 1 for the numpy backend (all segments then
-        advance together, one vectorised step, so the cost is the number of stages: RK4's 4
+        advance together, one vectorised step, so the cost is the number of stages: RK6's 7
         against DOP853's 12) and 2 for numba (whose cost is the number of steps).
     backend : {'auto', 'numba', 'numpy'}
         Kernel implementation (:func:`~mtc_planner.core.hamiltonian.make_kernels`).
@@ -304,9 +352,9 @@ class MultipleShooting:
         self.steps_per_segment = int(steps_per_segment)
         self.fd_step, self.min_damping, self.max_shrink = _FD_STEP, _MIN_DAMPING, \
             _MAX_PHASE_SHRINK
-        # Keeping the Jacobian pays where the cost is per integrated row (numba); numpy's
-        # cost is per vectorised call, the same with or without the sensitivities.
-        self.theta_reuse = _THETA_REUSE if self.kernels.backend == 'numba' else 0.0
+        # Keeping the Jacobian saves the sensitivities' rows (numba) and the condensing of
+        # the Newton system (both backends).
+        self.theta_reuse = _THETA_REUSE
 
     # ================================================================ set-up
     def _setup(self):
@@ -401,79 +449,61 @@ class MultipleShooting:
         if not jacobian:
             y_end = self.kernels.integrate(starts, t0, h, lay.seg_steps, self.tableau)
             return self._residuals(w, starts, y_end)
-        with_h = lay.n_via > 0
-        seg_of_row, base_row, pert_rows, pert_comp, h_rows = self._batch_index()
-        y0 = starts[seg_of_row]
-        hh = h[seg_of_row]
-        eps = _FD_STEP * np.maximum(np.abs(y0[pert_rows, pert_comp]), self.scale[pert_comp])
-        y0[pert_rows, pert_comp] += eps
+        # A block of rows per segment: the segment's start, then its start with each of the
+        # 6n components perturbed (the first segment's fixed X_0 too: six spare rows keep
+        # the blocks regular), then, with via points, its start with a perturbed step.
+        with_h = int(lay.n_via > 0)
+        rows = 1 + m + with_h
+        y0 = np.repeat(starts[:, None, :], rows, axis=1)
+        comp = np.arange(m)
+        eps = _FD_STEP * np.maximum(np.abs(starts[:, :m]), self.scale)
+        y0[:, 1 + comp, comp] += eps
+        hh = np.repeat(h[:, None], rows, axis=1)
         if with_h:
             eps_h = _FD_STEP * h
-            hh[h_rows] += eps_h
-        y_end_all = self.kernels.integrate(y0, t0[seg_of_row], hh, lay.seg_steps[seg_of_row],
-                                           self.tableau)
-        y_end = y_end_all[base_row]
-        diff = (y_end_all[pert_rows, :m] - y_end_all[base_row[seg_of_row[pert_rows]], :m])
-        sens = np.zeros((K, m, m))
-        sens[seg_of_row[pert_rows], :, pert_comp] = diff / eps[:, None]
+            hh[:, -1] += eps_h
+        y_end_all = self.kernels.integrate(
+            y0.reshape(K * rows, -1), np.repeat(t0, rows), hh.ravel(),
+            np.repeat(lay.seg_steps, rows), self.tableau).reshape(K, rows, -1)
+        y_end = y_end_all[:, 0]
+        # sens[k, :, j] = dY_end / dY_0,j of segment k.
+        sens = ((y_end_all[:, 1:1 + m, :m] - y_end[:, None, :m])
+                / eps[:, :, None]).transpose(0, 2, 1)
         ev = self._residuals(w, starts, y_end)
         ev['sens'] = sens
         if with_h:
-            ev['sens_h'] = (y_end_all[h_rows, :m] - y_end[:, :m]) / eps_h[:, None]
+            ev['sens_h'] = (y_end_all[:, -1, :m] - y_end[:, :m]) / eps_h[:, None]
         return ev
-
-    @functools.lru_cache(maxsize=1)
-    def _batch_index(self):
-        """
-        Return the row layout of a batch with sensitivities.
-
-        ``seg_of_row`` (R,) the segment of every row, ``base_row`` (K,) the unperturbed row
-        of every segment, ``pert_rows`` / ``pert_comp`` the perturbed rows and components
-        (psi(0) only for the first segment, all 6n for the others) and ``h_rows`` (K,) the
-        rows with a perturbed step (with via points).
-        """
-        lay, n = self.layout, self.problem.n
-        m, K = 6 * n, lay.segments
-        with_h = int(lay.n_via > 0)
-        free = [np.arange(3 * n, m) if k == 0 else np.arange(m) for k in range(K)]
-        counts = np.array([1 + f.size + with_h for f in free])
-        seg_of_row = np.repeat(np.arange(K), counts)
-        base_row = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        pert_rows = np.concatenate([base_row[k] + 1 + np.arange(free[k].size)
-                                    for k in range(K)])
-        pert_comp = np.concatenate(free)
-        return seg_of_row, base_row, pert_rows, pert_comp, base_row + counts - 1
 
     def _residuals(self, w, starts, y_end):
         """Return the residual parts and the merit at ``w`` given the segment end states."""
-        lay, n, arm = self.layout, self.problem.n, self.problem.arm
+        lay, n = self.layout, self.problem.n
         m = 6 * n
         K = lay.segments
-        if not (np.all(np.isfinite(y_end)) and np.all(np.isfinite(starts))):
+        if not (np.isfinite(y_end).all() and np.isfinite(starts).all()):
             return {'starts': starts, 'y_end': y_end, 'merit': np.inf, 'max_res': np.inf}
         defects = y_end[:K - 1, :m] - starts[1:, :m]
         jumps = {}
-        for v in range(lay.n_via):
-            k = lay.via_node(v)
+        length = self.kernels.model.length
+        via_rows = np.zeros((lay.n_via, 3))
+        for v, k in enumerate(_via_nodes(self.layout)):
             nu = w[lay.nu(v)]
-            jt_nu, hess = _jt_nu_and_hessian(arm, y_end[k - 1, idx.theta(n)], nu)
+            jt_nu, hess = _jt_nu_and_hessian(length, y_end[k - 1, idx.theta(n)], nu)
             defects[k - 1, idx.psi_theta(n)] += jt_nu
             jumps[v] = hess
+            q, qd = starts[k, idx.theta(n)], starts[k, idx.theta_dot(n)]
+            hand, jac = _hand_and_jacobian(length, q)
+            via_rows[v, :2] = hand - self.problem.via[v]
+            via_rows[v, 2] = nu @ (jac @ qd)
         terminal = y_end[K - 1, idx.x(n)] - self.problem.xf
-        via_rows = np.zeros((lay.n_via, 3))
-        for v in range(lay.n_via):
-            node = starts[lay.via_node(v)]
-            q, qd = node[idx.theta(n)], node[idx.theta_dot(n)]
-            via_rows[v, :2] = arm.forward_kinematics(q) - self.problem.via[v]
-            via_rows[v, 2] = w[lay.nu(v)] @ (arm.jacobian(q) @ qd)
         scaled = np.concatenate([(defects / self.scale).ravel(),
                                  terminal / self.scale[:3 * n],
                                  (via_rows / self.via_scale).ravel()])
-        finite = bool(np.all(np.isfinite(scaled)))
+        finite = bool(np.isfinite(scaled).all())
         return {'starts': starts, 'y_end': y_end, 'defects': defects, 'terminal': terminal,
                 'via_rows': via_rows, 'jump_hess': jumps,
                 'merit': 0.5 * float(scaled @ scaled) if finite else np.inf,
-                'max_res': float(np.max(np.abs(scaled))) if finite else np.inf}
+                'max_res': float(np.abs(scaled).max()) if finite else np.inf}
 
     # ================================================================ Newton step
     def _newton_step(self, w, ev, res=None):
@@ -482,72 +512,107 @@ class MultipleShooting:
 
         The Jacobian is the one evaluated at ``w`` (``ev``, with sensitivities); the residuals
         are those of ``res`` (default ``ev``): with the residuals of a trial point this is the
-        simplified Newton correction of the damping strategy.
+        simplified Newton correction of the damping strategy. The residual-independent part
+        of the condensing is kept in ``ev``, so a simplified correction costs a recursion of
+        vectors.
         """
         res = ev if res is None else res
-        lay, n, arm = self.layout, self.problem.n, self.problem.arm
+        if 'condensed' not in ev:
+            ev['condensed'] = self._condense(w, ev)
+        cond = ev['condensed']
+        lay, n = self.layout, self.problem.n
+        K, P = lay.segments, lay.n_via
+        nz = 3 * n + 3 * P
+        a_nodes = cond['a_nodes']
+        # The residual part b_k of the node corrections dY_k = A_k dz + b_k:
+        # b_0 = 0, b_k+1 = G_k b_k + d_k with d_k the defects.
+        b_nodes = np.zeros((K + 1, 6 * n))
+        b_nodes[1:K] = res['defects']
+        b_nodes[1:] = _forward_substitution(cond['band'], b_nodes[1:].reshape(-1, 1)).reshape(
+            K, 6 * n)
+        b_end = b_nodes[K]
+        rhs = np.empty(nz)
+        rhs[:3 * n] = -(res['terminal'] + b_end[idx.x(n)])
+        ti, td = idx.theta(n), idx.theta_dot(n)
+        for v, (k, jac, hess_qd, jt_nu) in enumerate(cond['via']):
+            row = 3 * n + 3 * v
+            rhs[row:row + 2] = -(res['via_rows'][v, :2] + jac @ b_nodes[k, ti])
+            rhs[row + 2] = -(res['via_rows'][v, 2] + hess_qd @ b_nodes[k, ti]
+                             + jt_nu @ b_nodes[k, td])
+        try:
+            zsol = np.linalg.solve(cond['matrix'], rhs)
+        except np.linalg.LinAlgError:
+            return None
+        step = np.empty(lay.size)
+        step[lay.psi0()] = zsol[:3 * n]
+        if K > 1:
+            step[lay.node(1).start:lay.node(K - 1).stop] = (
+                a_nodes[1:K] @ zsol + b_nodes[1:K]).ravel()
+        for v in range(P):
+            step[lay.nu(v)] = zsol[3 * n + 3 * v:3 * n + 3 * v + 2]
+            step[lay.via_time(v)] = zsol[3 * n + 3 * v + 2]
+        return step
+
+    def _condense(self, w, ev):
+        """
+        Return the residual-independent part of the condensed Newton system at ``w``.
+
+        A dict: ``band`` the banded recursion matrix (see below), ``a_nodes`` (K + 1, 6n, nz) the
+        node corrections' dependence A_k on dz, ``via`` the per-via-point linearisation
+        (node, J, (d(J^T nu)/dq) theta_dot, J^T nu) and ``matrix`` (nz, nz) the reduced
+        system.
+        """
+        lay, n = self.layout, self.problem.n
         m = 6 * n
         K, P = lay.segments, lay.n_via
         nz = 3 * n + 3 * P
         # Condensing: the node corrections are affine in dz = (dpsi0, dnu_v, dt_v),
         # dY_k = A_k dz + b_k, with dY_0 = (0, dpsi0) and
         # dY_k+1 = (I + E_k)(S_k dY_k + s_k dh) + J^T dnu + d_k,
-        # E_k the jump's linearisation at a via node. Per segment: [A|b]_k+1 = G_k [A|b]_k + R_k.
+        # E_k the jump's linearisation at a via node. Per segment: A_k+1 = G_k A_k + R_k.
         gain = ev['sens'].copy()                      # G_k = (I + E_k) S_k
-        extra = np.zeros((K, m, nz + 1))               # R_k = [(I + E_k) s_k dh + J^T | d_k]
+        extra = np.zeros((K, m, nz))                   # R_k = (I + E_k) s_k dh + J^T
         if P:
             dh = np.zeros((P + 1, nz))
             for v in range(P):
                 col = 3 * n + 3 * v + 2
                 dh[v, col] += 1.0 / lay.phase_steps[v]
                 dh[v + 1, col] -= 1.0 / lay.phase_steps[v + 1]
-            extra[:, :, :nz] = ev['sens_h'][:, :, None] * dh[lay.seg_phase][:, None, :]
+            extra[:] = ev['sens_h'][:, :, None] * dh[lay.seg_phase][:, None, :]
         ti, pt = idx.theta(n), idx.psi_theta(n)
-        for v in range(P):
-            k = lay.via_node(v) - 1                  # the segment ending at via point v
+        length = self.kernels.model.length
+        for v, node in enumerate(_via_nodes(self.layout)):
+            k = node - 1                             # the segment ending at via point v
             hess = ev['jump_hess'][v]
             gain[k, pt] += hess @ gain[k, ti]
-            extra[k, pt, :nz] += hess @ extra[k, ti, :nz]
-            extra[k, pt, 3 * n + 3 * v:3 * n + 3 * v + 2] += arm.jacobian(ev['y_end'][k, ti]).T
-        extra[:K - 1, :, nz] = res['defects']
-        node = np.zeros((m, nz + 1))
-        node[idx.psi(n), :3 * n] = np.eye(3 * n)
-        nodes = np.empty((K + 1, m, nz + 1))
-        nodes[0] = node
-        for k in range(K):
-            node = gain[k] @ node + extra[k]
-            nodes[k + 1] = node
-        end = nodes[K][:m]
-        rows = [end[idx.x(n), :nz]]
-        rhs = [-(res['terminal'] + end[idx.x(n), nz])]
-        for v in range(P):
-            k = lay.via_node(v)
-            a_k, b_k = nodes[k][:m, :nz], nodes[k][:m, nz]
+            extra[k, pt] += hess @ extra[k, ti]
+            extra[k, pt, 3 * n + 3 * v:3 * n + 3 * v + 2] += _hand_and_jacobian(
+                length, ev['y_end'][k, ti])[1].T
+        # The recursion is a block-bidiagonal lower-triangular system in (Y_1 .. Y_K) with
+        # unit diagonal and -G_k below it, solved by banded forward substitution.
+        band = np.zeros((2 * m, K * m))
+        offset, column = _band_index(self.layout)
+        band[offset, column] = -gain[1:].reshape(K - 1, m * m)
+        a_nodes = np.empty((K + 1, m, nz))
+        a_nodes[0] = 0.0
+        a_nodes[0, idx.psi(n), :3 * n] = np.eye(3 * n)
+        extra[0] += gain[0] @ a_nodes[0]
+        a_nodes[1:] = _forward_substitution(band, extra.reshape(K * m, nz)).reshape(K, m, nz)
+        rows = [a_nodes[K, idx.x(n)]]
+        via = []
+        for v, k in enumerate(_via_nodes(self.layout)):
+            a_k = a_nodes[k]
             start = ev['starts'][k]
             qv, qd = start[ti], start[idx.theta_dot(n)]
-            jac = arm.jacobian(qv)
-            jt_nu, hess = _jt_nu_and_hessian(arm, qv, w[lay.nu(v)])
+            _, jac = _hand_and_jacobian(length, qv)
+            jt_nu, hess = _jt_nu_and_hessian(length, qv, w[lay.nu(v)])
+            hess_qd = hess @ qd
             rows.append(jac @ a_k[ti])
-            rhs.append(-(res['via_rows'][v, :2] + jac @ b_k[ti]))
-            h_row = (hess @ qd) @ a_k[ti] + jt_nu @ a_k[idx.theta_dot(n)]
+            h_row = hess_qd @ a_k[ti] + jt_nu @ a_k[idx.theta_dot(n)]
             h_row[3 * n + 3 * v:3 * n + 3 * v + 2] += jac @ qd
             rows.append(h_row[None, :])
-            rhs.append(np.array([-(res['via_rows'][v, 2] + (hess @ qd) @ b_k[ti]
-                                   + jt_nu @ b_k[idx.theta_dot(n)])]))
-        try:
-            zsol = np.linalg.solve(np.vstack(rows), np.concatenate(rhs))
-        except np.linalg.LinAlgError:
-            return None
-        step = np.empty(lay.size)
-        step[lay.psi0()] = zsol[:3 * n]
-        if K > 1:
-            stacked = nodes[1:K]
-            step[lay.node(1).start:lay.node(K - 1).stop] = (
-                stacked[:, :, :nz] @ zsol + stacked[:, :, nz]).ravel()
-        for v in range(P):
-            step[lay.nu(v)] = zsol[3 * n + 3 * v:3 * n + 3 * v + 2]
-            step[lay.via_time(v)] = zsol[3 * n + 3 * v + 2]
-        return step
+            via.append((k, jac, hess_qd, jt_nu))
+        return {'band': band, 'a_nodes': a_nodes, 'via': via, 'matrix': np.vstack(rows)}
 
     def _max_alpha(self, w, step):
         """Return the largest step fraction keeping every phase above half its duration."""
@@ -564,7 +629,8 @@ class MultipleShooting:
     # ================================================================ solve
     def _norm(self, step) -> float:
         """Return the root-mean-square of a step of the unknowns in their scales."""
-        return float(np.sqrt(np.mean((step / self.unknown_scale) ** 2)))
+        scaled = step * self.inverse_scale
+        return float(np.sqrt(scaled @ scaled / scaled.size))
 
     def solve(self) -> TorqueChangeResult:
         """Run the solver and return a :class:`~mtc_planner.core.result.TorqueChangeResult`."""
@@ -598,6 +664,7 @@ class MultipleShooting:
 
     def _iterate(self, w):
         """Run the damped Newton iteration in Python (numpy backend); see the module doc."""
+        self.inverse_scale = 1.0 / self.unknown_scale
         ev = self._evaluate(w, jacobian=True)
         jac_ev = ev                       # where the Jacobian in use was evaluated
         jac_w = w
