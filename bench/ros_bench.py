@@ -35,7 +35,7 @@ import numpy as np
 from mtc_planner.core.arm import Arm
 from mtc_planner.core.plant import simulate
 from mtc_planner.core.planner import plan
-from mtc_planner.ros.dds_env import clean_stale_shm, local_ros_env
+from mtc_planner.ros.dds_env import clean_stale_shm, local_ros_env, use_project_profile
 
 from bench.harness import profile_top, sweep_problem
 
@@ -92,6 +92,7 @@ class RosSession:
         from rclpy.signals import SignalHandlerOptions
 
         self.context = Context()
+        use_project_profile()
         rclpy.init(context=self.context, domain_id=self.domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node(f'mtc_bench_{os.getpid()}', context=self.context)

@@ -107,7 +107,9 @@ def client_main(client, count, first, timeout, out):
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     from mtc_planner.ros import convert
+    from mtc_planner.ros.dds_env import use_project_profile
 
+    use_project_profile()
     rclpy.init()
     node = rclpy.create_node(f'soak_client_{client}')
     qos = QoSProfile(depth=max(count, 10), reliability=ReliabilityPolicy.RELIABLE)
@@ -335,6 +337,7 @@ def simulator_run(sim_seconds=600.0, rate=1000.0, workdir=None, env=None, timeou
 
     from mtc_planner.bag.reader import bag_info
     from mtc_planner.ros import convert
+    from mtc_planner.ros.dds_env import use_project_profile
 
     env = env or _env()
     workdir = Path(workdir or tempfile.mkdtemp(prefix='soak-'))
@@ -352,6 +355,7 @@ def simulator_run(sim_seconds=600.0, rate=1000.0, workdir=None, env=None, timeou
     recorder = _start(_module('mtc_planner.ros.recorder', output_dir=str(workdir),
                               bag_name='soak', topics=['/joint_states'],
                               **recorder_params), env, workdir, 'recorder')
+    use_project_profile()
     rclpy.init()
     node = rclpy.create_node('soak_driver')
     statuses, recording = [], []

@@ -30,6 +30,7 @@ import yaml
 
 from mtc_planner.bag.reader import bag_info, iter_messages
 from mtc_planner.ros.bag_io import message_class, offer_qos
+from mtc_planner.ros.dds_env import use_project_profile
 
 __all__ = ['main', 'replay_schedule']
 
@@ -218,6 +219,7 @@ def main(argv=None):
         print(f'mtc-replay: cannot read {args.bag}: {error}', file=sys.stderr)
         return 1
 
+    use_project_profile()
     rclpy.init(args=['mtc-replay', *ros_args])
     node = rclpy.create_node('replay')
     try:

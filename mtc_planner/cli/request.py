@@ -32,6 +32,7 @@ import numpy as np
 
 from mtc_planner.cli.plan import build_parser as plan_parser
 from mtc_planner.ros import convert
+from mtc_planner.ros.dds_env import use_project_profile
 
 __all__ = ['main', 'build_parser', 'request_from_args', 'outcome_to_json']
 
@@ -209,6 +210,7 @@ def main(argv=None):
         sys.stderr.write(f'mtc-request: error: {exc}\n')
         return EXIT_USAGE
     context = Context()
+    use_project_profile()
     rclpy.init(args=['mtc-request', *argv], context=context,
                signal_handler_options=SignalHandlerOptions.NO)
     client = None

@@ -18,7 +18,13 @@ import os
 from pathlib import Path
 import random
 
-__all__ = ['local_ros_env', 'fastdds_shm_files', 'clean_stale_shm']
+__all__ = ['local_ros_env', 'use_project_profile', 'FASTDDS_PROFILE', 'PROFILE_VARIABLE',
+           'fastdds_shm_files', 'clean_stale_shm']
+
+#: The package's Fast DDS defaults (discovery and heartbeat timings; see the file).
+FASTDDS_PROFILE = Path(__file__).with_name('fastdds_profile.xml')
+#: The variable Fast DDS 2.x (ROS 2 Jazzy) reads its default profiles file from.
+PROFILE_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
 
 #: Domain IDs handed out at random. 1..100 stays clear of 0 (everyone's default) and of the
 #: range where Fast DDS port numbers would overflow with many participants.
@@ -47,10 +53,12 @@ def local_ros_env(base=None, domain_id=None, rng=None):
     -------
     dict
         The environment, with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a domain ID,
-        and with the deprecated ``ROS_LOCALHOST_ONLY`` removed so it cannot conflict.
+        with the deprecated ``ROS_LOCALHOST_ONLY`` removed so it cannot conflict, and with
+        the package's Fast DDS profile unless `base` names one (:func:`use_project_profile`).
 
     """
     env = dict(os.environ if base is None else base)
+    use_project_profile(env)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env.pop('ROS_LOCALHOST_ONLY', None)
     if domain_id is None:
@@ -61,6 +69,28 @@ def local_ros_env(base=None, domain_id=None, rng=None):
         raise ValueError(f'domain_id must be in 1..232, got {domain_id}')
     env['ROS_DOMAIN_ID'] = str(domain_id)
     return env
+
+
+def use_project_profile(environ=None):
+    """
+    Point Fast DDS at :data:`FASTDDS_PROFILE` in ``environ`` unless a profile is already set.
+
+    Call it before the process's first ROS context: Fast DDS reads the variable when it
+    creates its first participant.
+
+    Parameters
+    ----------
+    environ : mutable mapping, optional
+        ``os.environ`` by default (the process itself).
+
+    Returns
+    -------
+    str
+        The profiles file in effect.
+
+    """
+    environ = os.environ if environ is None else environ
+    return environ.setdefault(PROFILE_VARIABLE, str(FASTDDS_PROFILE))
 
 
 def fastdds_shm_files(shm_dir=_SHM_DIR):

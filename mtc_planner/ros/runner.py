@@ -16,6 +16,8 @@ from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import TransitionCallbackReturn
 
+from mtc_planner.ros.dds_env import use_project_profile
+
 __all__ = ['EXIT_OK', 'EXIT_BAD_PARAMETERS', 'run_node', 'autostart_lifecycle']
 
 #: Exit code of a clean stop (SIGINT, SIGTERM, or the context shut down).
@@ -76,6 +78,7 @@ def run_node(name, make_node, argv=None, *, executor=None, start=None, stop=None
     # must still stop on SIGINT.
     if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
         signal.signal(signal.SIGINT, signal.default_int_handler)
+    use_project_profile()
     rclpy.init(args=argv)
     node = None
     spinner = executor() if executor is not None else SingleThreadedExecutor()

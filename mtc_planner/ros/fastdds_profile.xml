@@ -1,0 +1,43 @@
+<?xml version="1.0" encoding="UTF-8" ?>
+<!--
+  Fast DDS defaults of the mtc_planner processes (Fast DDS 2.14, rmw_fastrtps in Jazzy).
+
+  mtc_planner.ros.dds_env points FASTRTPS_DEFAULT_PROFILES_FILE here for every process it
+  starts and for every node and tool of the package, unless that variable is already set (a
+  profile of your own wins). ROS QoS (reliability, history, depth, durability) still comes
+  from the code; this file changes two timings, both measured on this project's machine:
+
+  * Participant announcements every 0.25 s instead of 3 s. A participant that starts while
+    others run is not always discovered at once: the reply of one already running can be
+    missed (about one start in three), and discovery then waits for that participant's next
+    periodic announcement. A node took 0.1 s or 2.5 to 2.8 s to appear on the graph; with
+    0.25 s the worst case is 0.3 s. The lease (how long a silent participant is kept) stays
+    at its default of 20 s.
+
+  * Reliable writers send heartbeats every 0.1 s instead of 3 s. A reader that falls behind
+    (the simulator's 1 kHz stream, a burst of plan results) gets its lost samples repaired at
+    the next heartbeat: with 3 s a run of the simulator as fast as possible stalled for 2.4 to
+    3.2 s in 6 of 16 runs, with 0.1 s in none of 24.
+-->
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <participant profile_name="mtc_planner_participant" is_default_profile="true">
+    <rtps>
+      <builtin>
+        <discovery_config>
+          <leaseAnnouncement>
+            <sec>0</sec>
+            <nanosec>250000000</nanosec>
+          </leaseAnnouncement>
+        </discovery_config>
+      </builtin>
+    </rtps>
+  </participant>
+  <data_writer profile_name="mtc_planner_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod>
+        <sec>0</sec>
+        <nanosec>100000000</nanosec>
+      </heartbeatPeriod>
+    </times>
+  </data_writer>
+</profiles>
