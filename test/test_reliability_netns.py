@@ -220,9 +220,12 @@ def _has_udp_socket(pid):
     return any(f'socket:[{inode}]' in held for inode in udp)
 
 
-# Seconds mtc-request waits for a planner and for each answer in the series: the test waits
-# this long twice. Answers across the link have taken up to 0.9 s on a busy machine.
-SERIES_TIMEOUT = 3.0
+# Seconds mtc-request waits for a planner and for each answer in the series. Most answers
+# across the link take 5 ms, but series of 60 measured here (2026-12-14, with and without the
+# test's Fast DDS profile) had answers of up to 5 s.
+SERIES_TIMEOUT = 5.0
+# Seconds from the client's DDS participant to the cut, for the client to find the planner.
+DISCOVERY = 2.0
 
 
 def test_cutting_the_link_mid_run_is_reported_not_hung_on(hosts, first_answer):
@@ -236,10 +239,11 @@ def test_cutting_the_link_mid_run_is_reported_not_hung_on(hosts, first_answer):
         while not _has_udp_socket(client.pid) and client.poll() is None \
                 and time.monotonic() < deadline:
             time.sleep(0.02)
-        # From its participant on, a client that has no planner, or misses an answer, gives up
-        # after its timeout: one still running a second after that is being answered.
+        # Time to discover the planner (a fraction of a second with the test's Fast DDS
+        # profile). The client's report tells which it was at the cut: "no answer to" a
+        # request sent, i.e. mid-series, or "no planner subscribes" (not found yet).
         try:
-            client.wait(timeout=SERIES_TIMEOUT + 1.0)
+            client.wait(timeout=DISCOVERY)
         except subprocess.TimeoutExpired:
             pass
         else:
