@@ -32,7 +32,6 @@ from __future__ import annotations
 from typing import Optional
 
 import numpy as np
-from scipy.signal import find_peaks
 
 __all__ = ['hand_speed', 'curvature', 'speed_peaks', 'number_of_speed_peaks',
            'chord_deviation', 'chord_geometry', 'via_time_ratio', 'jerk_cost',
@@ -152,6 +151,10 @@ def speed_peaks(speed, rel_prominence: float = DEFAULT_REL_PROMINENCE) -> np.nda
     # The ends count as zero speed, so a profile still high at an end (a truncated movement)
     # has its end maximum as a candidate.
     padded = np.concatenate([[0.0], s, [0.0]])
+    # Imported here: scipy.signal costs about a second at start-up, and every node and tool
+    # imports this module.
+    from scipy.signal import find_peaks
+
     idx, _ = find_peaks(padded)
     heights = padded[idx]
     valleys = np.array([padded[a:b + 1].min() for a, b in zip(idx[:-1], idx[1:])])
