@@ -96,11 +96,15 @@ def _request_msg(client, k):
     return msg
 
 
-def client_main(client, count, first, timeout, out):
+def client_main(client, warm, count, timeout, workdir):
     """
-    Run one client: publish `count` requests at once and collect the answers (a process).
+    Run one client process: a warm-up round, then the measured round (a process).
 
-    Writes a JSON file with answered, lost, duplicated and wrong ids and the latencies, s.
+    Each round publishes its requests at once and collects the answers to its own ids; the
+    warm-up round's requests are numbered from 100,000. After the warm-up the client writes
+    ``warm-client<c>.json`` and waits for the file ``go`` in `workdir` (the driver reads the
+    planner's memory in between); after the measured round it writes ``load-client<c>.json``
+    with answered, lost, duplicated and wrong ids and the latencies, s.
     """
     import rclpy
     from mtc_planner_msgs.msg import PlanRequest, PlanResult
@@ -112,24 +116,45 @@ def client_main(client, count, first, timeout, out):
     use_project_profile()
     rclpy.init()
     node = rclpy.create_node(f'soak_client_{client}')
-    qos = QoSProfile(depth=max(count, 10), reliability=ReliabilityPolicy.RELIABLE)
-    ks = range(first, first + count)
-    msgs = {m.request_id: m for m in (_request_msg(client, k) for k in ks)}
-    sent, answers, duplicated, wrong = {}, {}, [], []
+    qos = QoSProfile(depth=max(count, warm, 10), reliability=ReliabilityPolicy.RELIABLE)
+    workdir = Path(workdir)
+    state = {'msgs': {}, 'sent': {}, 'answers': {}, 'duplicated': [], 'wrong': []}
 
     def on_result(data):
         outcome = convert.decode_plan_result(data)
         rid = outcome.request_id
+        msgs, answers = state['msgs'], state['answers']
         if rid not in msgs:
             return
         if rid in answers:
-            duplicated.append(rid)
+            state['duplicated'].append(rid)
             return
-        answers[rid] = time.monotonic() - sent[rid]
+        answers[rid] = time.monotonic() - state['sent'][rid]
         goal = msgs[rid].goal
         if not (outcome.ok and outcome.model == msgs[rid].model and math.hypot(
                 outcome.hand[-1][0] - goal.x, outcome.hand[-1][1] - goal.y) < 1e-6):
-            wrong.append(rid)
+            state['wrong'].append(rid)
+
+    def spin_for(seconds):
+        until = time.monotonic() + seconds
+        while time.monotonic() < until:
+            rclpy.spin_once(node, timeout_sec=0.05)
+
+    def run_round(first, n, settle):
+        state.update(msgs={m.request_id: m for m in (_request_msg(client, k)
+                                                     for k in range(first, first + n))},
+                     sent={}, answers={}, duplicated=[], wrong=[])
+        for rid, msg in state['msgs'].items():
+            state['sent'][rid] = time.monotonic()
+            publisher.publish(msg)
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and len(state['answers']) < n:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        spin_for(settle)                     # late duplicates would arrive now
+        msgs, answers = state['msgs'], state['answers']
+        return {'sent': n, 'answered': len(answers), 'lost': sorted(set(msgs) - set(answers)),
+                'duplicated': state['duplicated'], 'wrong': state['wrong'],
+                'latencies': sorted(answers.values())}
 
     node.create_subscription(PlanResult, 'plan_result', on_result, QoSProfile(
         depth=1000, reliability=ReliabilityPolicy.RELIABLE), raw=True)
@@ -138,44 +163,34 @@ def client_main(client, count, first, timeout, out):
     while time.monotonic() < deadline and not (
             publisher.get_subscription_count() and node.count_publishers('plan_result')):
         rclpy.spin_once(node, timeout_sec=0.05)
-    # The planner's plan_result reader side must also have matched this client's reader.
-    for _ in range(20):
-        rclpy.spin_once(node, timeout_sec=0.05)
-    for rid, msg in msgs.items():
-        sent[rid] = time.monotonic()
-        publisher.publish(msg)
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline and len(answers) < len(msgs):
-        rclpy.spin_once(node, timeout_sec=0.05)
-    # Late duplicates would arrive now.
-    settle = time.monotonic() + 0.5
-    while time.monotonic() < settle:
-        rclpy.spin_once(node, timeout_sec=0.05)
-    Path(out).write_text(json.dumps({
-        'sent': len(msgs), 'answered': len(answers),
-        'lost': sorted(set(msgs) - set(answers)), 'duplicated': duplicated, 'wrong': wrong,
-        'latencies': sorted(answers.values())}))
+    # The planner's plan_result writer must also have matched this client's reader.
+    spin_for(1.0)
+    (workdir / f'warm-client{client}.json').write_text(json.dumps(
+        run_round(100_000, warm, 0.0)))
+    go = workdir / 'go'
+    deadline = time.monotonic() + _STARTUP
+    while not go.exists() and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.02)
+    (workdir / f'load-client{client}.json').write_text(json.dumps(run_round(0, count, 0.5)))
     node.destroy_node()
     rclpy.shutdown()
     return 0
 
 
-def _run_clients(n_clients, per_client, first, timeout, env, workdir, tag):
-    procs = []
-    for c in range(n_clients):
-        out = Path(workdir) / f'{tag}-client{c}.json'
-        err = open(Path(workdir) / f'{tag}-{c}.err', 'wb')
-        procs.append((subprocess.Popen(
-            [sys.executable, __file__, '--client', str(c), '--count', str(per_client),
-             '--first', str(first), '--timeout', str(timeout), '--out', str(out)],
-            env=env, stdout=subprocess.DEVNULL, stderr=err), out))
-    results = []
-    for proc, out in procs:
-        proc.wait(timeout=timeout + _STARTUP + 60)
-        results.append(json.loads(out.read_text()) if out.exists() else
-                       {'sent': per_client, 'answered': 0, 'lost': ['(client failed)'],
-                        'duplicated': [], 'wrong': [], 'latencies': []})
-    return results
+def _wait_files(paths, procs, timeout):
+    """Wait until every path exists or its process has ended; return whether all exist."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if all(p.exists() or proc.poll() is not None for p, proc in zip(paths, procs)):
+            break
+        time.sleep(0.02)
+    return all(p.exists() for p in paths)
+
+
+def _client_results(paths, per_client):
+    return [json.loads(p.read_text()) if p.exists() else
+            {'sent': per_client, 'answered': 0, 'lost': ['(client failed)'], 'duplicated': [],
+             'wrong': [], 'latencies': []} for p in paths]
 
 
 def _percentile(values, q):
@@ -211,17 +226,36 @@ def request_run(requests=1000, clients=4, warmup=100, timeout=120.0, max_growth=
     """
     env = env or _env()
     workdir = Path(workdir or tempfile.mkdtemp(prefix='soak-'))
+    per_client = requests // clients
     planner = _start(_module('mtc_planner.ros.planner'), env, workdir, 'planner')
+    procs = []
     try:
-        _run_clients(clients, max(1, warmup // clients), 100_000, timeout, env, workdir,
-                     'warmup')
+        # The clients start with the planner and run both rounds, so the load round is
+        # timed from its first request, not from process start-ups.
+        for c in range(clients):
+            err = open(workdir / f'client{c}.err', 'wb')
+            procs.append(subprocess.Popen(
+                [sys.executable, __file__, '--client', str(c), '--warm',
+                 str(max(1, warmup // clients)), '--count', str(per_client), '--timeout',
+                 str(timeout), '--workdir', str(workdir)],
+                env=env, stdout=subprocess.DEVNULL, stderr=err))
+        _wait_files([workdir / f'warm-client{c}.json' for c in range(clients)], procs,
+                    timeout + _STARTUP)
         rss_warm = memory_kib(planner.pid)
         start = time.monotonic()
-        results = _run_clients(clients, requests // clients, 0, timeout, env, workdir, 'load')
+        (workdir / 'go').touch()
+        loads = [workdir / f'load-client{c}.json' for c in range(clients)]
+        _wait_files(loads, procs, timeout + 60)
         elapsed = time.monotonic() - start
         rss_end = memory_kib(planner.pid)
         alive = planner.poll() is None
+        results = _client_results(loads, per_client)
     finally:
+        for proc in procs:
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
         code = _stop(planner)
     latencies = [v for r in results for v in r['latencies']]
     sent = sum(r['sent'] for r in results)
@@ -349,7 +383,7 @@ def simulator_run(sim_seconds=600.0, rate=1000.0, workdir=None, env=None, timeou
     # (measured with depth 1000: 21 of 600,001 samples lost in two gaps).
     depth = round(10 * rate)
     sim_params = {'real_time': True, 'qos.depth': depth, **(sim_params or {})}
-    recorder_params = {'qos_depth': depth, **(recorder_params or {})}
+    recorder_params = {'qos_depth': depth, 'status_period': 0.1, **(recorder_params or {})}
     sim = _start(_module('mtc_planner.ros.arm_sim', rate=float(rate), **sim_params), env,
                  workdir, 'arm_sim')
     recorder = _start(_module('mtc_planner.ros.recorder', output_dir=str(workdir),
@@ -377,6 +411,7 @@ def simulator_run(sim_seconds=600.0, rate=1000.0, workdir=None, env=None, timeou
         # A slow zero-mean torque, 0.1 s knots: the arm sways, never reaching a limit.
         t = np.arange(0.0, sim_seconds + 1e-9, 0.1)
         z = 0.05 * np.sin(2 * np.pi * t[:, None] / np.array([5.0, 3.0]))
+        before = _recorded(recording[-1], '/joint_states')
         profile_pub.publish(convert.encode_joint_trajectory(t, z=z, frame_id=rollout))
         sent = time.monotonic()
         deadline = sent + timeout
@@ -385,8 +420,13 @@ def simulator_run(sim_seconds=600.0, rate=1000.0, workdir=None, env=None, timeou
             rclpy.spin_once(node, timeout_sec=0.05)
         played = time.monotonic() - sent
         status = next((s for s in statuses if s.rollout_id == rollout), None)
-        # The recorder's queue drains before its clean stop closes the file.
-        time.sleep(1.0)
+        # The recorder's queue drains before its clean stop closes the file: one writer's
+        # samples arrive in order, so once the recorder counts `before` + the rollout's
+        # samples, every one of them is written (or lost, which the check then finds).
+        wanted = before + (int(status.samples) if status is not None else 0)
+        drain = time.monotonic() + 30.0
+        while time.monotonic() < drain and _recorded(recording[-1], '/joint_states') < wanted:
+            rclpy.spin_once(node, timeout_sec=0.05)
     finally:
         node.destroy_node()
         rclpy.shutdown()
@@ -427,12 +467,13 @@ def main(argv=None):
     parser.add_argument('--sim-seconds', type=float, default=600.0)
     parser.add_argument('--rate', type=float, default=1000.0)
     parser.add_argument('--client', type=int, help=argparse.SUPPRESS)
+    parser.add_argument('--warm', type=int, help=argparse.SUPPRESS)
     parser.add_argument('--count', type=int, help=argparse.SUPPRESS)
-    parser.add_argument('--first', type=int, default=0, help=argparse.SUPPRESS)
     parser.add_argument('--timeout', type=float, default=120.0, help=argparse.SUPPRESS)
+    parser.add_argument('--workdir', type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.client is not None:
-        return client_main(args.client, args.count, args.first, args.timeout, args.out)
+        return client_main(args.client, args.warm, args.count, args.timeout, args.workdir)
     with tempfile.TemporaryDirectory(prefix='soak-') as workdir:
         env = _env()
         report = {'command': 'python bench/soak.py ' + ' '.join(argv or sys.argv[1:]),

@@ -8,7 +8,6 @@ every subprocess a test starts inherits it.
 """
 
 import os
-from pathlib import Path
 import random
 
 import numpy as np
@@ -17,12 +16,9 @@ import pytest
 from mtc_planner.ros.dds_env import clean_stale_shm, local_ros_env
 
 # A domain per test session keeps parallel runs on this machine (other developers, CI) apart.
-# ROS_DOMAIN_ID set by the caller (the Makefile draws one) is kept.
+# ROS_DOMAIN_ID set by the caller (the Makefile draws one) is kept, and so is a Fast DDS
+# profile of the caller's; otherwise the package's (mtc_planner/ros/fastdds_profile.xml).
 os.environ.update(local_ros_env(rng=random.Random()))
-# Discovery within a fraction of a second instead of up to 3 s (why: fastdds_profile.xml).
-# A profile chosen by the caller is kept.
-os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE',
-                      str(Path(__file__).with_name('fastdds_profile.xml')))
 
 
 @pytest.fixture(autouse=True)
