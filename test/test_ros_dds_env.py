@@ -49,15 +49,13 @@ def _duration_ns(element):
     return int(element.find('f:sec', NS).text) * 10**9 + int(element.find('f:nanosec', NS).text)
 
 
-def test_profile_sets_the_announcement_and_heartbeat_periods():
+def test_profile_sets_the_announcement_period_only():
     root = ET.parse(dds_env.FASTDDS_PROFILE).getroot()
     participant = root.find('f:participant', NS)
-    writer = root.find('f:data_writer', NS)
     assert participant.get('is_default_profile') == 'true'
-    assert writer.get('is_default_profile') == 'true'
     lease = participant.find('f:rtps/f:builtin/f:discovery_config/f:leaseAnnouncement', NS)
     assert _duration_ns(lease) == 250_000_000
-    assert _duration_ns(writer.find('f:times/f:heartbeatPeriod', NS)) == 100_000_000
+    assert [child.tag.split('}')[1] for child in root] == ['participant']
 
 
 def _node_output(env):
@@ -72,16 +70,11 @@ def _node_output(env):
 def test_fast_dds_loads_the_profile_without_error(tmp_path):
     env = dds_env.local_ros_env(base=_bare_env())
     assert 'XMLPARSER' not in _node_output(env)
-    # The controls: an unknown element in either section is reported (Fast DDS validates
-    # the whole file when it loads it).
+    # The control: an unknown element is reported (Fast DDS validates the file it loads).
     broken = tmp_path / 'broken.xml'
     broken.write_text(dds_env.FASTDDS_PROFILE.read_text().replace(
-        '<heartbeatPeriod>', '<heartbeatPeriodTypo>').replace(
-        '</heartbeatPeriod>', '</heartbeatPeriodTypo>'))
-    env[dds_env.PROFILE_VARIABLE] = str(broken)
-    assert "Invalid element found into 'writerTimesType'" in _node_output(env)
-    broken.write_text(dds_env.FASTDDS_PROFILE.read_text().replace(
         'leaseAnnouncement>', 'leaseAnnouncementTypo>'))
+    env[dds_env.PROFILE_VARIABLE] = str(broken)
     assert "Invalid element found into 'discoverySettingsType'" in _node_output(env)
 
 

@@ -21,7 +21,7 @@ import random
 __all__ = ['local_ros_env', 'use_project_profile', 'FASTDDS_PROFILE', 'PROFILE_VARIABLE',
            'fastdds_shm_files', 'clean_stale_shm']
 
-#: The package's Fast DDS defaults (discovery and heartbeat timings; see the file).
+#: The package's Fast DDS defaults (the participant announcement period; see the file).
 FASTDDS_PROFILE = Path(__file__).with_name('fastdds_profile.xml')
 #: The variable Fast DDS 2.x (ROS 2 Jazzy) reads its default profiles file from.
 PROFILE_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'

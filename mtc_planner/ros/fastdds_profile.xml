@@ -5,7 +5,7 @@
   mtc_planner.ros.dds_env points FASTRTPS_DEFAULT_PROFILES_FILE here for every process it
   starts and for every node and tool of the package, unless that variable is already set (a
   profile of your own wins). ROS QoS (reliability, history, depth, durability) still comes
-  from the code; this file changes two timings, both measured on this project's machine:
+  from the code; this file changes one timing, measured on this project's machine:
 
   * Participant announcements every 0.25 s instead of 3 s. A participant that starts while
     others run is not always discovered at once: the reply of one already running can be
@@ -14,10 +14,10 @@
     0.25 s the worst case is 0.3 s. The lease (how long a silent participant is kept) stays
     at its default of 20 s.
 
-  * Reliable writers send heartbeats every 0.1 s instead of 3 s. A reader that falls behind
-    (the simulator's 1 kHz stream, a burst of plan results) gets its lost samples repaired at
-    the next heartbeat: with 3 s a run of the simulator as fast as possible stalled for 2.4 to
-    3.2 s in 6 of 16 runs, with 0.1 s in none of 24.
+  Reliable writers keep Fast DDS's 3 s heartbeat period. A 0.1 s period removed 2.4 to 3.2 s
+  stalls of the simulator's fast stream (6 of 16 runs without it, 0 of 24 with it), but with
+  it the planner's end-to-end p50 was 107 and 133 ms in two runs of the latency benchmark
+  (3 to 62 ms in three runs without it; the cause is not understood), so it is left out.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <participant profile_name="mtc_planner_participant" is_default_profile="true">
@@ -32,12 +32,4 @@
       </builtin>
     </rtps>
   </participant>
-  <data_writer profile_name="mtc_planner_writer" is_default_profile="true">
-    <times>
-      <heartbeatPeriod>
-        <sec>0</sec>
-        <nanosec>100000000</nanosec>
-      </heartbeatPeriod>
-    </times>
-  </data_writer>
 </profiles>
