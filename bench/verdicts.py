@@ -92,8 +92,8 @@ def _solver_targets(res) -> list:
     factor = None if t_free is None or t_casadi is None else t_casadi / t_free
     out.append(_row(f'free solve >= {CASADI_FACTOR:g} x faster than CasADi/IPOPT solve alone',
                     factor, None if factor is None else bool(factor >= CASADI_FACTOR),
-                    f'CasADi/IPOPT solve alone {t_casadi:.1f} ms against {t_free:.2f} ms'
-                    if factor else 'no measurement', 'x'))
+                    f'CasADi/IPOPT solve alone {t_casadi:.1f} ms against {t_free:.2f} ms, '
+                    f'which is {_solver_limit(free)}' if factor else 'no measurement', 'x'))
     for key in ('via', 'large', 'spring'):
         row = project_row(project, key)
         t = _median(row)
