@@ -999,6 +999,16 @@ if numba is not None:
                 rate = max(rate, abs(ev))
         return rate
 
+    @_njit_inline
+    def _matvec_row(w, d, out, row):
+        # out[row] = w @ d[:k] for a square w (k, k).
+        k = w.shape[0]
+        for e in range(k):
+            acc = 0.0
+            for j in range(k):
+                acc += w[e, j] * d[j]
+            out[row, e] = acc
+
     @_njit
     def _sample_nb(node_t, y, dy, ddy, ts, w4, w3, n, prm, has_force, q, qd, qdd, z, zd, psi,
                    hand, hand_vel, hand_acc, cost_j):
@@ -1037,11 +1047,7 @@ if numba is not None:
                         d[4 * e2 + 1] = h * dy[r, src]
                         d[4 * e2 + 2] = h2 * dy[r, src2]
                         d[4 * e2 + 3] = h3 * ddy[r, src2]
-                    for e in range(8):
-                        acc = 0.0
-                        for j in range(8):
-                            acc += w4[e, j] * d[j]
-                        coef[col, e] = acc
+                    _matvec_row(w4, d, coef, col)
                 for col in range(3 * n):
                     src = 3 * n + col
                     for e2 in range(2):
@@ -1049,11 +1055,7 @@ if numba is not None:
                         d[3 * e2] = y[r, src]
                         d[3 * e2 + 1] = h * dy[r, src]
                         d[3 * e2 + 2] = h2 * ddy[r, src]
-                    for e in range(6):
-                        acc = 0.0
-                        for j in range(6):
-                            acc += w3[e, j] * d[j]
-                        ccoef[col, e] = acc
+                    _matvec_row(w3, d, ccoef, col)
             s = (t - node_t[i]) / h
             for col in range(2 * n):
                 val = coef[col, 7]
