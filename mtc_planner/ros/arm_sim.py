@@ -379,7 +379,11 @@ class ArmSimNode(LifecycleNode):
             return
         self._running = False
         self._commands.put(('stop', None, None))
-        thread.join(timeout=2.0)
+        # A node must exit within 2 s of SIGINT/SIGTERM: the thread is a daemon and ends
+        # with the process if a block in progress keeps it longer.
+        thread.join(timeout=0.5)
+        if thread.is_alive():
+            self.get_logger().warn('simulation thread still busy at stop; leaving it')
 
     # ================================================================ callbacks
     def _on_profile(self, data):
