@@ -12,7 +12,7 @@ from mtc_planner.core.forces import CallableForce, Spring
 from mtc_planner.core.hamiltonian import (HAVE_NUMBA, idx, KernelModel, Kernels, make_kernels,
                                           resolve_backend)
 from mtc_planner.core.metrics import jerk_cost
-from mtc_planner.core.result import hermite, NodeTrajectory
+from mtc_planner.core.result import _HERMITE, NodeTrajectory
 from mtc_planner.core.tableaus import DOP853, RK4, TABLEAUS
 
 needs_numba = pytest.mark.skipif(not HAVE_NUMBA, reason='numba not available')
@@ -39,6 +39,44 @@ def _damped_force():
     a = np.array([0.05, 0.2])
     return CallableForce(lambda p, v, t: -k @ (p - a) - c @ v * (1.0 + 0.1 * t),
                          jac_p=lambda p, v, t: -k, jac_v=lambda p, v, t: -c * (1.0 + 0.1 * t))
+
+
+def hermite(s, h, ends0, ends1):
+    """
+    Evaluate a Hermite interpolant and its first two time derivatives, sample by sample.
+
+    The reference the numpy sampler (per-interval coefficients) is checked against.
+
+    Parameters
+    ----------
+    s : ndarray, shape (N,)
+        Position in the interval, 0..1.
+    h : ndarray, shape (N,)
+        Interval length, s.
+    ends0, ends1 : sequence of k ndarrays, shape (N, d)
+        Value and time derivatives up to order k - 1 (k = 3 or 4) at the interval's ends.
+
+    Returns
+    -------
+    value, first, second : ndarray, shape (N, d)
+
+    """
+    k = len(ends0)
+    w = _HERMITE[k]
+    deg = 2 * k
+    j = np.arange(deg)
+    powers = s[:, None] ** j
+    d1 = np.zeros_like(powers)
+    d1[:, 1:] = powers[:, :-1] * j[1:]
+    d2 = np.zeros_like(powers)
+    d2[:, 2:] = powers[:, :-2] * (j[2:] * (j[2:] - 1))
+    hc = h[:, None]
+    scaled = ([e * hc ** r for r, e in enumerate(ends0)]
+              + [e * hc ** r for r, e in enumerate(ends1)])
+    data = np.stack(scaled, axis=1)                      # (N, 2k, d)
+    basis = np.stack([powers @ w, d1 @ w, d2 @ w], axis=1)   # (N, 3, 2k)
+    out = np.einsum('nbk,nkd->nbd', basis, data)
+    return out[:, 0], out[:, 1] / hc, out[:, 2] / (hc * hc)
 
 
 def _random_y(rng, n, rows):

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from mtc_planner.ros import arm_sim, planner
+from mtc_planner.ros import arm_sim, ilc, planner
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -26,7 +26,8 @@ def _flatten(tree, prefix=''):
 
 
 @pytest.mark.parametrize('module, node, path', [
-    (planner, '/**/planner', 'planner.yaml'), (arm_sim, '/**/arm_sim', 'arm_sim.yaml')])
+    (planner, '/**/planner', 'planner.yaml'), (arm_sim, '/**/arm_sim', 'arm_sim.yaml'),
+    (ilc, '/**/ilc', 'ilc.yaml')])
 def test_config_files_list_every_parameter_with_its_default(module, node, path):
     data = yaml.safe_load((ROOT / 'config' / path).read_text())
     values = _flatten(data[node]['ros__parameters'])
@@ -40,7 +41,7 @@ def test_config_files_list_every_parameter_with_its_default(module, node, path):
 
 
 def test_config_files_give_a_unit_or_a_meaning_on_every_line():
-    for path in ('planner.yaml', 'arm_sim.yaml'):
+    for path in ('planner.yaml', 'arm_sim.yaml', 'ilc.yaml'):
         for line in (ROOT / 'config' / path).read_text().splitlines():
             if ':' in line and not line.strip().startswith(('#', '/**')) and \
                     not line.rstrip().endswith(':'):

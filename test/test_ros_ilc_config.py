@@ -1,46 +1,19 @@
 # Copyright 2026 mtc_planner developers
 # SPDX-License-Identifier: Apache-2.0
-"""The learning controller's configuration (parameters, YAML file), checked without ROS."""
+"""
+The learning controller's configuration parameters, checked without ROS.
 
-from pathlib import Path
+Its YAML file is checked with the other nodes' in ``test_ros_config.py``.
+"""
 
 import pytest
-import yaml
 
 from mtc_planner.ros import ilc
 from mtc_planner.ros.params import check_range
 
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def _flatten(tree, prefix=''):
-    out = {}
-    for key, value in tree.items():
-        name = f'{prefix}{key}'
-        if isinstance(value, dict):
-            out.update(_flatten(value, name + '.'))
-        else:
-            out[name] = value
-    return out
-
 
 def _defaults():
     return {spec.name: spec.default for spec in ilc.PARAMETERS}
-
-
-def test_config_file_lists_every_parameter_with_its_default_and_a_unit():
-    text = (ROOT / 'config' / 'ilc.yaml').read_text()
-    values = _flatten(yaml.safe_load(text)['/**/ilc']['ros__parameters'])
-    assert values.keys() == _defaults().keys()
-    for name, value in values.items():
-        default = _defaults()[name]
-        assert (value == default) if isinstance(value, (str, bool)) else \
-            value == pytest.approx(default), name
-    for line in text.splitlines():
-        if ':' in line and not line.strip().startswith(('#', '/**')) and \
-                not line.rstrip().endswith(':'):
-            assert '#' in line, f'{line.strip()!r} has no comment'
-    ilc.config_from_values(values)
 
 
 def test_defaults_map_onto_the_learner_options():

@@ -27,7 +27,7 @@ if numba is not None:
     from mtc_planner.core.hamiltonian import _sample_nb
 from mtc_planner.core.problem import MovementProblem
 
-__all__ = ['Status', 'NodeTrajectory', 'TorqueChangeResult', 'hermite']
+__all__ = ['Status', 'NodeTrajectory', 'TorqueChangeResult']
 
 
 # Step of the central difference along the flow, relative to the movement time.
@@ -63,42 +63,6 @@ def _hermite_matrix(k: int) -> np.ndarray:
 
 # Septic (k = 4) for joint angles and torques, quintic (k = 3) for the costate.
 _HERMITE = {k: _hermite_matrix(k) for k in (3, 4)}
-
-
-def hermite(s, h, ends0, ends1):
-    """
-    Evaluate a Hermite interpolant and its first two time derivatives.
-
-    Parameters
-    ----------
-    s : ndarray, shape (N,)
-        Position in the interval, 0..1.
-    h : ndarray, shape (N,)
-        Interval length, s.
-    ends0, ends1 : sequence of k ndarrays, shape (N, d)
-        Value and time derivatives up to order k - 1 (k = 3 or 4) at the interval's ends.
-
-    Returns
-    -------
-    value, first, second : ndarray, shape (N, d)
-
-    """
-    k = len(ends0)
-    w = _HERMITE[k]
-    deg = 2 * k
-    j = np.arange(deg)
-    powers = s[:, None] ** j
-    d1 = np.zeros_like(powers)
-    d1[:, 1:] = powers[:, :-1] * j[1:]
-    d2 = np.zeros_like(powers)
-    d2[:, 2:] = powers[:, :-2] * (j[2:] * (j[2:] - 1))
-    hc = h[:, None]
-    scaled = ([e * hc ** r for r, e in enumerate(ends0)]
-              + [e * hc ** r for r, e in enumerate(ends1)])
-    data = np.stack(scaled, axis=1)                      # (N, 2k, d)
-    basis = np.stack([powers @ w, d1 @ w, d2 @ w], axis=1)   # (N, 3, 2k)
-    out = np.einsum('nbk,nkd->nbd', basis, data)
-    return out[:, 0], out[:, 1] / hc, out[:, 2] / (hc * hc)
 
 
 @dataclass(frozen=True, eq=False)
