@@ -6,6 +6,7 @@ find_package(rosidl_default_generators REQUIRED)
 find_package(builtin_interfaces REQUIRED)
 find_package(geometry_msgs REQUIRED)
 find_package(trajectory_msgs REQUIRED)
+find_package(sensor_msgs REQUIRED)
 find_package(action_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
@@ -18,7 +19,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/ComputePlan.srv"
   "srv/ResetArm.srv"
   "action/PlanMovement.action"
-  DEPENDENCIES builtin_interfaces geometry_msgs trajectory_msgs action_msgs
+  DEPENDENCIES builtin_interfaces geometry_msgs sensor_msgs trajectory_msgs action_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)
