@@ -7,14 +7,12 @@ import io
 import json
 from pathlib import Path
 
-from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point, PointStamped
 from mtc_planner_msgs.msg import IlcIteration, PlanResult
 import numpy as np
 import pytest
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from mtc_planner.bag.writer import BagWriter
 from mtc_planner.cli import bag as bag_cli
@@ -34,12 +32,9 @@ def write_run(directory, name='run'):
     rng = np.random.default_rng(5)
     t_plan = np.linspace(0.0, DURATION, 81)
     path = minimum_jerk(t_plan)
-    plan = PlanResult(request_id='reach', status=PlanResult.STATUS_SUCCESS, model='min-jerk')
-    stamps = [divmod(int(round(t * 1e9)), 10 ** 9) for t in t_plan]
-    plan.trajectory = JointTrajectory(joint_names=['shoulder', 'elbow'], points=[
-        JointTrajectoryPoint(time_from_start=Duration(sec=sec, nanosec=nanosec))
-        for sec, nanosec in stamps])
-    plan.hand_path = [Point(x=x, y=y) for x, y in path]
+    plan = PlanResult(request_id='reach', status=PlanResult.STATUS_SUCCESS, model='min-jerk',
+                      joint_names=['shoulder', 'elbow'], time=t_plan.tolist(),
+                      hand_path=path.reshape(-1).tolist())
     failed = PlanResult(request_id='far', status=PlanResult.STATUS_UNREACHABLE,
                         message='goal is outside the workspace')
     with BagWriter(directory, name) as bag:
@@ -106,8 +101,8 @@ def test_export_of_ragged_arrays_uses_json(run):
     assert bag_cli.export_csv(run, '/plan_result', stream) == 2
     rows = list(csv.DictReader(io.StringIO(stream.getvalue())))
     assert [r['request_id'] for r in rows] == ['reach', 'far']
-    assert len(json.loads(rows[0]['hand_path.x'])) == 81
-    assert json.loads(rows[1]['hand_path.x']) == []
+    assert len(json.loads(rows[0]['hand_path'])) == 2 * 81
+    assert json.loads(rows[1]['hand_path']) == []
     assert rows[1]['message'] == 'goal is outside the workspace'
 
 

@@ -44,28 +44,24 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 
 # The messages, shared by the talker process (exec'd there) and the checks here.
 SAMPLES = textwrap.dedent('''
-    from builtin_interfaces.msg import Duration
     from geometry_msgs.msg import Point, PointStamped
     from mtc_planner_msgs.msg import PlanResult
     from sensor_msgs.msg import JointState
     from std_msgs.msg import String
-    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
     COUNT = 40
     STREAMS = {'/chatter': (String, 'reliable'), '/joint_states': (JointState, 'reliable'),
                '/hand_position': (PointStamped, 'best_effort')}
 
     def plan_result():
-        points = [JointTrajectoryPoint(positions=[0.1 * k, 1.2 - 0.05 * k],
-                                       velocities=[0.01 * k, -0.02], effort=[0.3, -0.1 * k],
-                                       time_from_start=Duration(sec=k // 4,
-                                                                nanosec=250000000 * (k % 4)))
-                  for k in range(9)]
+        k = list(range(9))
         return PlanResult(request_id='recorded plan', status=PlanResult.STATUS_SUCCESS,
-                          message='ok', model='min-jerk',
-                          trajectory=JointTrajectory(joint_names=['shoulder', 'elbow'],
-                                                     points=points),
-                          hand_path=[Point(x=0.01 * k, y=0.3 + 0.02 * k) for k in range(9)],
+                          message='ok', model='min-jerk', joint_names=['shoulder', 'elbow'],
+                          time=[0.25 * i for i in k],
+                          positions=[v for i in k for v in (0.1 * i, 1.2 - 0.05 * i)],
+                          velocities=[v for i in k for v in (0.01 * i, -0.02)],
+                          torques=[v for i in k for v in (0.3, -0.1 * i)],
+                          hand_path=[v for i in k for v in (0.01 * i, 0.3 + 0.02 * i)],
                           via_times=[0.75], cost_torque_change=1.5, cost_jerk=2.5e3,
                           solve_time=0.01, iterations=3)
 

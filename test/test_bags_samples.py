@@ -43,10 +43,6 @@ def _decoded(name):
     return got
 
 
-def _stamp(duration):
-    return duration.sec + 1e-9 * duration.nanosec
-
-
 @pytest.mark.parametrize('name', sorted(SAMPLES))
 def test_sample_opens_with_both_readers_and_agrees_with_metadata(name):
     folder = BAGS / name
@@ -84,7 +80,7 @@ def test_sample_plans_succeed_for_the_movement(name):
     assert {r.model for r in results} == expected
     for result in results:
         assert result.status == PlanResult.STATUS_SUCCESS, result.message
-        hand = np.array([[p.x, p.y] for p in result.hand_path])
+        hand = np.reshape(result.hand_path, (-1, 2))
         assert np.linalg.norm(hand[0] - movement.start) < 1e-6
         assert np.linalg.norm(hand[-1] - movement.goal) < 1e-6
 
@@ -93,8 +89,8 @@ def test_via_point_torque_change_plan_passes_the_via_point():
     movement = MOVEMENTS['fig5b']
     result, = [r for r in _decoded('via_point_plan')['/plan_result']
                if r.model == 'min-torque-change']
-    t = np.array([_stamp(p.time_from_start) for p in result.trajectory.points])
-    hand = np.array([[p.x, p.y] for p in result.hand_path])
+    t = np.asarray(result.time)
+    hand = np.reshape(result.hand_path, (-1, 2))
     via = np.asarray(movement.via[0])
     assert len(result.via_times) == 1 and 0.0 < result.via_times[0] < t[-1]
     at_via_time = np.array([np.interp(result.via_times[0], t, hand[:, i]) for i in range(2)])

@@ -7,6 +7,7 @@ The bulk CDR encoders are checked against rclpy's own serialisation in both dire
 decoded value (rclpy leaves padding bytes uninitialised, so bytes are never compared).
 """
 
+from dataclasses import replace
 import math
 
 from geometry_msgs.msg import Point, PointStamped
@@ -123,25 +124,54 @@ def test_stamps_carry_into_seconds():
 @pytest.mark.parametrize('n_points', [0, 1, 2, 501])
 def test_plan_result_round_trips_through_rclpy(n_points):
     rng = np.random.default_rng(n_points)
-    outcome = _outcome(rng, n_points)
+    outcome = replace(_outcome(rng, n_points), queue_time=0.25, start_stamp=(17, 5_000_000))
     msg = deserialize_message(convert.encode_plan_result(outcome, stamp=(3, 4)), PlanResult)
     assert (msg.request_id, msg.status, msg.message, msg.model) == (
         'req', 0, 'planned', 'min-torque-change')
-    assert msg.trajectory.header.frame_id == 'req'
-    assert list(msg.trajectory.joint_names) == ['shoulder', 'elbow']
-    assert (msg.cost_torque_change, msg.cost_jerk, msg.iterations) == (
-        outcome.cost_torque_change, outcome.cost_jerk, 7)
-    assert [(p.x, p.y, p.z) for p in msg.hand_path] == [
-        (x, y, 0.0) for x, y in outcome.hand.tolist()]
+    assert (msg.stamp.sec, msg.stamp.nanosec) == (3, 4)
+    assert (msg.start_stamp.sec, msg.start_stamp.nanosec) == (17, 5_000_000)
+    assert list(msg.joint_names) == ['shoulder', 'elbow']
+    assert (msg.cost_torque_change, msg.cost_jerk, msg.iterations, msg.queue_time) == (
+        outcome.cost_torque_change, outcome.cost_jerk, 7, 0.25)
+    # Flat and sample-major: positions[k * n + j] is joint j at time[k].
+    assert list(msg.time) == outcome.t.tolist()
+    assert list(msg.positions) == outcome.q.reshape(-1).tolist()
+    assert list(msg.torques) == outcome.z.reshape(-1).tolist()
+    assert list(msg.hand_path) == outcome.hand.reshape(-1).tolist()
     assert list(msg.via_times) == outcome.via_times.tolist()
+    assert convert.plan_result_stamp(serialize_message(msg)) == (3, 4)
     for via_objects in (convert.outcome_from_msg(msg),
                         convert.decode_plan_result(serialize_message(msg)),
                         convert.decode_plan_result(serialize_message(
-                            convert.plan_result_msg(outcome)))):
-        for name in ('q', 'qd', 'qdd', 'z', 'hand', 'via_times'):
+                            convert.plan_result_msg(outcome, stamp=(3, 4))))):
+        for name in ('t', 'q', 'qd', 'qdd', 'z', 'hand', 'via_times'):
             assert np.array_equal(getattr(via_objects, name), getattr(outcome, name)), name
-        np.testing.assert_allclose(via_objects.t, outcome.t, rtol=0, atol=0.6e-9)
         assert via_objects.iterations == 7 and via_objects.request_id == 'req'
+        assert via_objects.start_stamp == (17, 5_000_000) and via_objects.queue_time == 0.25
+
+
+def test_plan_result_of_a_three_link_plan_names_three_joints():
+    rng = np.random.default_rng(5)
+    count = 4
+    outcome = replace(_outcome(rng, count), q=rng.normal(size=(count, 3)),
+                      qd=rng.normal(size=(count, 3)), qdd=rng.normal(size=(count, 3)),
+                      z=rng.normal(size=(count, 3)))
+    msg = deserialize_message(convert.encode_plan_result(outcome), PlanResult)
+    assert list(msg.joint_names) == ['shoulder', 'elbow', 'wrist']
+    assert np.array_equal(convert.outcome_from_msg(msg).z, outcome.z)
+    assert convert.joint_names(5) == ('shoulder', 'elbow', 'wrist', 'joint4', 'joint5')
+
+
+def test_plan_result_with_arrays_of_the_wrong_length_is_rejected():
+    outcome = _outcome(np.random.default_rng(2), 3)
+    msg = convert.plan_result_msg(outcome)
+    msg.velocities = msg.velocities[:-1]
+    with pytest.raises(CdrError, match='velocities'):
+        convert.decode_plan_result(serialize_message(msg))
+    msg = convert.plan_result_msg(outcome)
+    msg.hand_path = msg.hand_path[:3]
+    with pytest.raises(CdrError, match='hand_path'):
+        convert.outcome_from_msg(msg)
 
 
 def test_plan_result_of_an_error_has_no_trajectory():
@@ -149,17 +179,18 @@ def test_plan_result_of_an_error_has_no_trajectory():
     for msg in (deserialize_message(convert.encode_plan_result(outcome), PlanResult),
                 convert.plan_result_msg(outcome)):
         assert msg.status == PlanResult.STATUS_UNREACHABLE and msg.message == 'goal is far'
-        assert not msg.trajectory.points and not msg.hand_path
+        assert not msg.time and not msg.positions and not msg.hand_path
     assert convert.decode_plan_result(convert.encode_plan_result(outcome)).t.size == 0
 
 
 def test_status_codes_match_the_message_definition():
     assert (convert.STATUS_SUCCESS, convert.STATUS_INVALID_REQUEST, convert.STATUS_UNREACHABLE,
             convert.STATUS_NOT_CONVERGED, convert.STATUS_INTERNAL_ERROR,
-            convert.STATUS_CANCELLED) == (
+            convert.STATUS_CANCELLED, convert.STATUS_SUPERSEDED) == (
         PlanResult.STATUS_SUCCESS, PlanResult.STATUS_INVALID_REQUEST,
         PlanResult.STATUS_UNREACHABLE, PlanResult.STATUS_NOT_CONVERGED,
-        PlanResult.STATUS_INTERNAL_ERROR, PlanResult.STATUS_CANCELLED)
+        PlanResult.STATUS_INTERNAL_ERROR, PlanResult.STATUS_CANCELLED,
+        PlanResult.STATUS_SUPERSEDED)
     assert set(convert.MODELS) == {PlanRequest.MODEL_MIN_JERK, PlanRequest.MODEL_MIN_TORQUE_CHANGE}
 
 

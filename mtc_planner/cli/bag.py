@@ -11,8 +11,9 @@ Sub-commands::
                                               learning-controller error per iteration
 
 ``BAG`` is a rosbag2 folder or an ``.mcap`` file. ``plot`` uses, when present: every topic of
-type mtc_planner_msgs/msg/PlanResult (``plan_result``, ``planned_trajectory``: the planned
-``hand_path`` over ``trajectory.points.time_from_start``), the topic ``hand_position``
+type mtc_planner_msgs/msg/PlanResult (``plan_result``: the planned ``hand_path`` over
+``time``; recordings of the older layout with a ``trajectory`` field too), the topic
+``hand_position``
 (geometry_msgs/PointStamped, the executed hand path, split into movements at pauses in the
 stream) and every topic of type mtc_planner_msgs/msg/IlcIteration (terminal error per
 iteration); panels whose topics are missing say so.
@@ -154,6 +155,21 @@ def _speed(t, x, y):
     return np.hypot(np.gradient(x, t), np.gradient(y, t))
 
 
+def _plan_samples(message):
+    """
+    Return a decoded PlanResult's sample times (N,) s and hand path (N, 2) m.
+
+    Recordings made before PlanResult carried flat arrays hold ``trajectory`` (a
+    JointTrajectory) and ``hand_path`` as ``geometry_msgs/Point[]``: both are read.
+    """
+    if hasattr(message, 'time'):
+        t = np.asarray(message.time, dtype=float)
+        return t, np.asarray(message.hand_path, dtype=float).reshape(-1, 2)
+    t = np.array([time_seconds(p.time_from_start.sec, p.time_from_start.nanosec)
+                  for p in message.trajectory.points], dtype=float)
+    return t, np.array([(p.x, p.y) for p in message.hand_path], dtype=float).reshape(-1, 2)
+
+
 def _planned_paths(bag):
     """Return [(label, t, x, y)] of the successful plans in the bag (last ones)."""
     paths = []
@@ -161,14 +177,12 @@ def _planned_paths(bag):
         if arrays.type != PLAN_RESULT_TYPE:
             continue
         for index, message in enumerate(arrays.messages):
-            points = message.hand_path
-            stamps = message.trajectory.points
-            if message.status != 0 or len(points) < 2 or len(stamps) != len(points):
+            if message.status != 0:
                 continue
-            t = np.array([time_seconds(p.time_from_start.sec, p.time_from_start.nanosec)
-                          for p in stamps], dtype=float)
-            x = np.array([p.x for p in points])
-            y = np.array([p.y for p in points])
+            t, hand = _plan_samples(message)
+            if len(t) < 2 or hand.shape != (len(t), 2):
+                continue
+            x, y = hand[:, 0], hand[:, 1]
             name = message.request_id or f'{topic}[{index}]'
             paths.append((f'planned {name}', t, x, y))
     return paths[-_MAX_CURVES:]

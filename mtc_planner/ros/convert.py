@@ -10,8 +10,9 @@ unreachable) and a message naming the field as it is spelled in the message
 (``goal.x``, ``arm.mass``, ``via_points[1]``).
 
 Results. :class:`PlanOutcome` holds a plan (or an error) as arrays; it becomes a ``PlanResult``
-and a ``JointTrajectory`` (joints shoulder and elbow: positions rad, velocities rad/s,
-accelerations rad/s^2, effort = the planned torque z, N m) two ways:
+(flat, sample-major float64 arrays: cheap to decode in any client) and a ``JointTrajectory``
+(joints shoulder and elbow: positions rad, velocities rad/s, accelerations rad/s^2, effort =
+the planned torque z, N m) two ways:
 
 - as rclpy message objects (:func:`plan_result_msg`), for service and action replies;
 - as CDR bytes built in bulk with numpy (:func:`encode_plan_result`,
@@ -41,7 +42,8 @@ from mtc_planner.ros.cdr import ENCAPSULATION, CdrError, CdrReader, CdrWriter, F
 __all__ = [
     'JOINT_NAMES', 'MODELS', 'RequestError', 'PlannerDefaults', 'PlanSpec',
     'plan_spec_from_request', 'PlanOutcome', 'plan_result_msg', 'outcome_from_msg',
-    'encode_plan_result', 'decode_plan_result', 'TrajectoryArrays', 'trajectory_arrays',
+    'encode_plan_result', 'decode_plan_result', 'plan_result_stamp', 'joint_names',
+    'TrajectoryArrays', 'trajectory_arrays',
     'joint_trajectory_msg', 'encode_joint_trajectory', 'decode_joint_trajectory',
     'joint_state_msg', 'joint_state_arrays', 'decode_joint_state', 'JointStateSample',
     'JointStateEncoder', 'PointStampedEncoder',
@@ -56,9 +58,11 @@ MODELS = ('min-jerk', 'min-torque-change')
 #: PlanResult status codes (PlanResult.STATUS_*), by name.
 STATUS_SUCCESS, STATUS_INVALID_REQUEST, STATUS_UNREACHABLE = 0, 1, 2
 STATUS_NOT_CONVERGED, STATUS_INTERNAL_ERROR, STATUS_CANCELLED = 3, 4, 5
+STATUS_SUPERSEDED = 6
 STATUS_NAMES = {STATUS_SUCCESS: 'success', STATUS_INVALID_REQUEST: 'invalid request',
                 STATUS_UNREACHABLE: 'unreachable', STATUS_NOT_CONVERGED: 'not converged',
-                STATUS_INTERNAL_ERROR: 'internal error', STATUS_CANCELLED: 'cancelled'}
+                STATUS_INTERNAL_ERROR: 'internal error', STATUS_CANCELLED: 'cancelled',
+                STATUS_SUPERSEDED: 'superseded'}
 _ELBOWS = ('positive', 'negative')
 _NS_PER_S = 1_000_000_000
 # Shortest movement accepted, s (the planner's duration parameter's lower bound): the closed
@@ -355,9 +359,9 @@ class PlanOutcome:
     model : str
     t : ndarray, shape (N,)
         Sample times from the start of the movement, s.
-    q, qd, qdd : ndarray, shape (N, 2)
-        Joint angles rad, velocities rad/s, accelerations rad/s^2 (shoulder, elbow).
-    z : ndarray, shape (N, 2)
+    q, qd, qdd : ndarray, shape (N, n)
+        Joint angles rad, velocities rad/s, accelerations rad/s^2 (shoulder outwards).
+    z : ndarray, shape (N, n)
         Planned actuator torque, N m.
     hand : ndarray, shape (N, 2)
         Hand position, m.
@@ -371,6 +375,10 @@ class PlanOutcome:
         Wall time spent planning, s.
     iterations : int
         Solver iterations (0 for the closed form).
+    queue_time : float
+        Wall time from the request's arrival to the start of its planning, s.
+    start_stamp : tuple of int
+        Arm time (sec, nanosec) at which the movement starts (goals); (0, 0) otherwise.
 
     """
 
@@ -389,6 +397,13 @@ class PlanOutcome:
     cost_jerk: float = 0.0
     solve_time: float = 0.0
     iterations: int = 0
+    queue_time: float = 0.0
+    start_stamp: tuple = (0, 0)
+
+    @property
+    def joint_names(self):
+        """Return the names of the joints of the arrays (:func:`joint_names`)."""
+        return joint_names(self.q.shape[1])
 
     @classmethod
     def failure(cls, request_id, status, message, model='', solve_time=0.0):
@@ -442,7 +457,7 @@ class PlanOutcome:
         for name in ('t', 'q', 'qd', 'qdd', 'z', 'hand', 'via_times'):
             if not np.all(np.isfinite(getattr(self, name))):
                 return name
-        for name in ('cost_torque_change', 'cost_jerk', 'solve_time'):
+        for name in ('cost_torque_change', 'cost_jerk', 'solve_time', 'queue_time'):
             if not math.isfinite(getattr(self, name)):
                 return name
         return None
@@ -472,7 +487,9 @@ class PlanOutcome:
             'joint_accelerations': self.qdd.tolist(), 'torques': self.z.tolist(),
             'hand': self.hand.tolist(), 'via_times': self.via_times.tolist(),
             'cost_torque_change': self.cost_torque_change, 'cost_jerk': self.cost_jerk,
-            'solve_time': self.solve_time, 'iterations': self.iterations,
+            'solve_time': self.solve_time, 'queue_time': self.queue_time,
+            'iterations': self.iterations, 'joint_names': list(self.joint_names),
+            'start_stamp': list(self.start_stamp),
         }
 
 
@@ -671,11 +688,28 @@ def joint_trajectory_msg(t, q=None, qd=None, qdd=None, z=None, frame_id='', stam
 
 
 # --- PlanResult -------------------------------------------------------------------------
+def joint_names(n):
+    """
+    Return the joint names of an n-link arm, shoulder outwards.
+
+    ``shoulder``, ``elbow``, ``wrist``, then ``joint4``, ``joint5``, ... (the two-link arm's
+    names are :data:`JOINT_NAMES`).
+    """
+    named = ('shoulder', 'elbow', 'wrist')
+    return tuple(named[:n]) + tuple(f'joint{k + 1}' for k in range(len(named), n))
+
+
 def hand_points(hand):
     """Return hand positions (N, 2) in m as a list of ``geometry_msgs/Point`` (z = 0)."""
     from geometry_msgs.msg import Point
 
     return [Point(x=x, y=y) for x, y in np.asarray(hand, dtype=float).reshape(-1, 2).tolist()]
+
+
+def _result_arrays(outcome):
+    """Return the PlanResult's array fields of an outcome, flat, in message order."""
+    o = outcome
+    return (o.t, o.q, o.qd, o.qdd, o.z, np.asarray(o.hand, dtype=float).reshape(-1, 2))
 
 
 def encode_plan_result(outcome, stamp=(0, 0)):
@@ -687,7 +721,7 @@ def encode_plan_result(outcome, stamp=(0, 0)):
     outcome : PlanOutcome
         The answer (check it with :meth:`PlanOutcome.checked` before publishing).
     stamp : tuple of int
-        Stamp of the trajectory header (sec, nanosec).
+        The answer's ``stamp`` (sec, nanosec).
 
     Returns
     -------
@@ -701,41 +735,61 @@ def encode_plan_result(outcome, stamp=(0, 0)):
     writer.uint8(o.status)
     writer.string(o.message)
     writer.string(o.model)
-    n_points = o.t.size
-    _write_trajectory(writer, o.request_id, stamp, JOINT_NAMES, o.t,
-                      *(a if n_points else None for a in (o.q, o.qd, o.qdd, o.z)))
-    hand = np.asarray(o.hand, dtype=float).reshape(-1, 2)
-    writer.float64_rows(np.column_stack([hand, np.zeros(hand.shape[0])]))
+    writer.time(*stamp)
+    writer.time(*o.start_stamp)
+    writer.strings(list(o.joint_names))
+    for values in _result_arrays(o):
+        writer.float64s(values)
     writer.float64s(o.via_times)
     writer.float64(o.cost_torque_change)
     writer.float64(o.cost_jerk)
     writer.float64(o.solve_time)
+    writer.float64(o.queue_time)
     writer.uint32(o.iterations)
     return writer.getvalue()
 
 
-def _outcome(request_id, status, message, model, traj, hand, via_times, c_t, c_j,
-             solve_time, iterations):
-    count = traj.t.size
+def _outcome(request_id, status, message, model, start_stamp, names, arrays, via_times, c_t,
+             c_j, solve_time, queue_time, iterations):
+    """Build a PlanOutcome from a PlanResult's fields, checking the array lengths."""
+    t, q, qd, qdd, z, hand = (np.asarray(a, dtype=float).reshape(-1) for a in arrays)
+    count, n = t.size, len(names)
+    # An answer without samples names no joints; an old or foreign sender may leave the
+    # derivatives out: both give zero-width or zero arrays rather than an error.
+    n = n or 2
 
-    def joint(arr):
-        return arr if arr.shape == (count, 2) else np.zeros((count, 2))
+    def joint(name, arr):
+        if arr.size == count * n:
+            return arr.reshape(count, n)
+        if arr.size == 0:
+            return np.zeros((count, n))
+        raise CdrError(f'PlanResult.{name} has {arr.size} values, expected {count} samples x '
+                       f'{n} joints')
 
-    return PlanOutcome(request_id=request_id, status=status, message=message, model=model,
-                       t=traj.t, q=joint(traj.positions), qd=joint(traj.velocities),
-                       qdd=joint(traj.accelerations), z=joint(traj.effort), hand=hand,
-                       via_times=via_times, cost_torque_change=c_t, cost_jerk=c_j,
-                       solve_time=solve_time, iterations=iterations)
+    if hand.size not in (0, 2 * count):
+        raise CdrError(f'PlanResult.hand_path has {hand.size} values, expected {count} x 2')
+    return PlanOutcome(request_id=request_id, status=int(status), message=message, model=model,
+                       t=t, q=joint('positions', q), qd=joint('velocities', qd),
+                       qdd=joint('accelerations', qdd), z=joint('torques', z),
+                       hand=hand.reshape(-1, 2), via_times=np.asarray(via_times, dtype=float),
+                       cost_torque_change=float(c_t), cost_jerk=float(c_j),
+                       solve_time=float(solve_time), queue_time=float(queue_time),
+                       iterations=int(iterations), start_stamp=tuple(start_stamp))
 
 
 def decode_plan_result(data):
     """
     Read a serialised ``PlanResult`` (a raw subscription's bytes) into a :class:`PlanOutcome`.
 
+    Returns
+    -------
+    PlanOutcome
+        The answer (the message's own ``stamp`` is read by :func:`plan_result_stamp`).
+
     Raises
     ------
     CdrError
-        If the data is malformed or its trajectory points differ in field lengths.
+        If the data is malformed or its arrays do not fit its sample and joint counts.
 
     """
     reader = CdrReader(data)
@@ -743,13 +797,25 @@ def decode_plan_result(data):
     status = reader.uint8()
     message = reader.string()
     model = reader.string()
-    traj = _read_trajectory(reader)
-    hand = reader.float64_rows(3)[:, :2]
+    reader.time()
+    start_stamp = reader.time()
+    names = reader.strings()
+    arrays = [reader.float64s() for _ in range(6)]
     via_times = reader.float64s()
-    c_t, c_j, solve_time = reader.float64(), reader.float64(), reader.float64()
+    c_t, c_j, solve_time, queue_time = (reader.float64() for _ in range(4))
     iterations = reader.uint32()
-    return _outcome(request_id, status, message, model, traj, hand, via_times, c_t, c_j,
-                    solve_time, iterations)
+    return _outcome(request_id, status, message, model, start_stamp, names, arrays, via_times,
+                    c_t, c_j, solve_time, queue_time, iterations)
+
+
+def plan_result_stamp(data):
+    """Return the ``stamp`` (sec, nanosec) of a serialised ``PlanResult``."""
+    reader = CdrReader(data)
+    reader.string()
+    reader.uint8()
+    reader.string()
+    reader.string()
+    return reader.time()
 
 
 def plan_result_msg(outcome, stamp=(0, 0)):
@@ -762,25 +828,27 @@ def plan_result_msg(outcome, stamp=(0, 0)):
     msg = PlanResult(request_id=o.request_id, status=o.status, message=o.message,
                      model=o.model, cost_torque_change=float(o.cost_torque_change),
                      cost_jerk=float(o.cost_jerk), solve_time=float(o.solve_time),
-                     iterations=int(o.iterations))
-    if o.t.size:
-        msg.trajectory = joint_trajectory_msg(o.t, o.q, o.qd, o.qdd, o.z,
-                                              frame_id=o.request_id, stamp=stamp)
-    else:
-        msg.trajectory.header.frame_id = o.request_id
-        msg.trajectory.joint_names = list(JOINT_NAMES)
-    msg.hand_path = hand_points(o.hand)
+                     queue_time=float(o.queue_time), iterations=int(o.iterations),
+                     joint_names=list(o.joint_names))
+    msg.stamp.sec, msg.stamp.nanosec = int(stamp[0]), int(stamp[1])
+    msg.start_stamp.sec, msg.start_stamp.nanosec = (int(v) for v in o.start_stamp)
+    for name, values in zip(('time', 'positions', 'velocities', 'accelerations', 'torques',
+                             'hand_path'), _result_arrays(o)):
+        flat = array('d')
+        flat.frombytes(np.ascontiguousarray(values, dtype=float).tobytes())
+        setattr(msg, name, flat)
     msg.via_times = array('d', np.asarray(o.via_times, dtype=float).tolist())
     return msg
 
 
 def outcome_from_msg(msg):
     """Return a ``PlanResult`` message object as a :class:`PlanOutcome`."""
-    traj = trajectory_arrays(msg.trajectory)
-    hand = np.array([(p.x, p.y) for p in msg.hand_path], dtype=float).reshape(-1, 2)
-    return _outcome(msg.request_id, msg.status, msg.message, msg.model, traj, hand,
-                    np.array(msg.via_times, dtype=float), msg.cost_torque_change,
-                    msg.cost_jerk, msg.solve_time, msg.iterations)
+    arrays = [msg.time, msg.positions, msg.velocities, msg.accelerations, msg.torques,
+              msg.hand_path]
+    return _outcome(msg.request_id, msg.status, msg.message, msg.model,
+                    (msg.start_stamp.sec, msg.start_stamp.nanosec), list(msg.joint_names),
+                    arrays, msg.via_times, msg.cost_torque_change, msg.cost_jerk,
+                    msg.solve_time, msg.queue_time, msg.iterations)
 
 
 # =========================================================================== joint states

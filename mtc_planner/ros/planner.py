@@ -38,7 +38,7 @@ Compiled kernels are loaded (``mtc_planner.core.mtc.warmup``) before any interfa
 so the node is on the graph only once no request will pay for compilation.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import itertools
 import queue
 import threading
@@ -190,7 +190,7 @@ class _Job:
     """One request waiting for, or holding, its answer."""
 
     __slots__ = ('request', 'source', 'start_joints', 'is_cancelled', 'feedback', 'done',
-                 'outcome', 'stamp', 'execute')
+                 'outcome', 'stamp', 'execute', 'arrived')
 
     def __init__(self, request, source, start_joints=None, is_cancelled=None, feedback=None,
                  execute=False):
@@ -203,6 +203,7 @@ class _Job:
         self.done = threading.Event()
         self.outcome = None
         self.stamp = (0, 0)
+        self.arrived = time.perf_counter()
 
 
 class PlannerNode(Node):
@@ -353,6 +354,7 @@ class PlannerNode(Node):
             job = self._queue.get()
             if job is None:
                 return
+            started = time.perf_counter()
             try:
                 outcome = self._answer(job)
             except Exception:  # noqa: B902 - the worker must survive anything a job does
