@@ -52,8 +52,7 @@ from mtc_planner_msgs.msg import PlanRequest, PlanResult
 from mtc_planner_msgs.srv import ComputePlan, ResetArm
 import numpy as np
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
-from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -63,6 +62,7 @@ from rclpy.qos import (
     qos_profile_sensor_data,
 )
 from rclpy.qos_overriding_options import QoSOverridingOptions
+from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -190,7 +190,7 @@ class _Job:
     """One request waiting for, or holding, its answer."""
 
     __slots__ = ('request', 'source', 'start_joints', 'is_cancelled', 'feedback', 'done',
-                 'outcome', 'stamp', 'execute', 'arrived')
+                 'outcome', 'stamp', 'execute', 'arrived', 'future')
 
     def __init__(self, request, source, start_joints=None, is_cancelled=None, feedback=None,
                  execute=False):
@@ -204,6 +204,16 @@ class _Job:
         self.outcome = None
         self.stamp = (0, 0)
         self.arrived = time.perf_counter()
+        # Service and action callers await this (rclpy coroutines on the executor thread).
+        self.future = None
+
+    def finish(self, outcome, stamp=(0, 0)):
+        """Store the answer and release whoever waits for it (any thread)."""
+        self.stamp = stamp
+        self.outcome = outcome
+        self.done.set()
+        if self.future is not None and not self.future.done():
+            self.future.set_result(outcome)
 
 
 class PlannerNode(Node):
@@ -228,7 +238,6 @@ class PlannerNode(Node):
         self._goal_ids = itertools.count(1)
         self._joint_state = None
         self._stopping = threading.Event()
-        group = ReentrantCallbackGroup()
         overrides = QoSOverridingOptions.with_default_policies()
         self._result_pub = self.create_publisher(
             PlanResult, 'plan_result',
@@ -244,25 +253,20 @@ class PlannerNode(Node):
             JointTrajectory, 'torque_profile',
             QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
             qos_overriding_options=overrides)
-        self._reset_client = self.create_client(ResetArm, 'reset',
-                                                callback_group=group)
+        self._reset_client = self.create_client(ResetArm, 'reset')
         self._worker = threading.Thread(target=self._serve, name='planner-worker', daemon=True)
         self._worker.start()
         self.create_subscription(
             PlanRequest, 'plan_request', self._on_request,
-            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
-            callback_group=group)
-        self.create_subscription(PointStamped, 'goal', self._on_goal, 10,
-                                 callback_group=group)
+            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+        self.create_subscription(PointStamped, 'goal', self._on_goal, 10)
         self.create_subscription(JointState, 'joint_states',
-                                 self._on_joint_state, qos_profile_sensor_data,
-                                 callback_group=group)
-        self.create_service(ComputePlan, 'compute_plan', self._on_compute,
-                            callback_group=group)
+                                 self._on_joint_state, qos_profile_sensor_data)
+        self.create_service(ComputePlan, 'compute_plan', self._on_compute)
         self._action = ActionServer(
             self, PlanMovement, 'plan_movement', self._on_action,
             goal_callback=lambda _: GoalResponse.ACCEPT,
-            cancel_callback=lambda _: CancelResponse.ACCEPT, callback_group=group)
+            cancel_callback=lambda _: CancelResponse.ACCEPT)
 
     # ------------------------------------------------------------------ configuration
     def _set_config(self, config):
@@ -314,30 +318,52 @@ class PlannerNode(Node):
             return None
         return q
 
-    def _wait(self, job):
-        if not job.done.wait(self._config.service_timeout):
-            return PlanOutcome.failure(job.request.request_id, convert.STATUS_INTERNAL_ERROR,
-                                       f'no answer within service_timeout '
-                                       f'({self._config.service_timeout} s)')
-        return job.outcome
+    def _awaitable(self, job):
+        """
+        Return a future of the job's outcome, for a service or action callback to await.
 
-    def _on_compute(self, request, response):
-        job = self._submit(_Job(request.request, 'service'))
-        outcome = self._wait(job)
-        # Built here, in the caller's executor thread: message objects take milliseconds, which
-        # the worker spends on the next request instead.
+        The callbacks are coroutines on the executor's one thread, so a solve never blocks
+        the executor (a blocked executor thread was what made answers on plan_result wait
+        behind service callers); the worker sets the result and wakes the executor. A job
+        not answered within ``service_timeout`` resolves to an internal error.
+        """
+        # Done callbacks of a future with an executor run as tasks on that executor: setting
+        # the result from the worker thread wakes the executor, and the timer is destroyed on
+        # the executor's own thread.
+        future = Future(executor=self.executor)
+        job.future = future
+        timeout = self._config.service_timeout
+
+        def expire():
+            if not future.done():
+                future.set_result(PlanOutcome.failure(
+                    job.request.request_id, convert.STATUS_INTERNAL_ERROR,
+                    f'no answer within service_timeout ({timeout} s)'))
+
+        timer = self.create_timer(timeout, expire)
+        future.add_done_callback(lambda _: self.destroy_timer(timer))
+        return future
+
+    async def _on_compute(self, request, response):
+        job = _Job(request.request, 'service')
+        future = self._awaitable(job)
+        self._submit(job)
+        outcome = await future
+        # Built here, in the executor thread: message objects take milliseconds, which the
+        # worker spends on the next request instead.
         response.result = convert.plan_result_msg(outcome, job.stamp)
         return response
 
-    def _on_action(self, goal_handle):
+    async def _on_action(self, goal_handle):
         def feedback(iteration, residual):
             goal_handle.publish_feedback(PlanMovement.Feedback(
                 iteration=int(iteration), residual=float(residual)))
 
-        job = self._submit(_Job(goal_handle.request.request, 'action',
-                                is_cancelled=lambda: goal_handle.is_cancel_requested,
-                                feedback=feedback))
-        outcome = self._wait(job)
+        job = _Job(goal_handle.request.request, 'action',
+                   is_cancelled=lambda: goal_handle.is_cancel_requested, feedback=feedback)
+        future = self._awaitable(job)
+        self._submit(job)
+        outcome = await future
         result = PlanMovement.Result(
             result=convert.plan_result_msg(outcome, job.stamp))
         if outcome.status == convert.STATUS_CANCELLED:
@@ -362,6 +388,7 @@ class PlannerNode(Node):
                 outcome = PlanOutcome.failure(job.request.request_id,
                                               convert.STATUS_INTERNAL_ERROR,
                                               'unexpected planner failure (see its log)')
+            outcome = replace(outcome, queue_time=started - job.arrived)
             self._publish(job, outcome)
             if job.execute and outcome.ok and not self._stopping.is_set():
                 self._execute(outcome)
@@ -427,9 +454,7 @@ class PlannerNode(Node):
             self._trajectory_pub.publish(convert.encode_joint_trajectory(
                 outcome.t, outcome.q, outcome.qd, outcome.qdd, outcome.z,
                 frame_id=outcome.request_id, stamp=stamp))
-        job.stamp = stamp
-        job.outcome = outcome
-        job.done.set()
+        job.finish(outcome, stamp)
 
     def _stamp(self):
         sec, nanosec = self.get_clock().now().seconds_nanoseconds()
@@ -476,10 +501,9 @@ class PlannerNode(Node):
             except queue.Empty:
                 break
             if job is not None:
-                job.outcome = PlanOutcome.failure(job.request.request_id,
-                                                  convert.STATUS_INTERNAL_ERROR,
-                                                  'the planner is shutting down')
-                job.done.set()
+                job.finish(PlanOutcome.failure(job.request.request_id,
+                                               convert.STATUS_INTERNAL_ERROR,
+                                               'the planner is shutting down'))
         self._queue.put(None)
         self._worker.join(timeout=5.0)
 
@@ -499,8 +523,11 @@ def main(argv=None):
         0 on a clean stop, 2 on invalid parameters.
 
     """
+    # One executor thread and the worker: the planner's measured answer latency under a
+    # four-thread MultiThreadedExecutor was p99 60 ms, max 181 ms, against p99 8 ms, max 13 ms
+    # with this one (300 sequential requests at load 9, README "Latency").
     return run_node('planner_node', PlannerNode, argv,
-                    executor=lambda: MultiThreadedExecutor(num_threads=4),
+                    executor=SingleThreadedExecutor,
                     stop=lambda node: node.close())
 
 

@@ -6,6 +6,15 @@ The process life of every node of this package: start, spin, stop cleanly, exit 
 Each node's ``main`` is one call to :func:`run_node`, so the four nodes stop the same way on
 SIGINT and SIGTERM, report bad start-up parameters the same way, and never leave a traceback
 for what is only a shutdown arriving in the middle of a ROS call.
+
+A node run as its process's program (``main()`` without arguments: the console scripts and
+``python -m``) ends its process as soon as ROS is shut down, through the C library's
+``exit`` and without the interpreter's finalisation. ``rclpy.try_shutdown`` has by then
+destroyed the DDS participant, and the C library's exit runs Fast DDS's own clean-up of its
+shared-memory ports; what the interpreter's finalisation added was freeing the compiled
+numba kernels and the imported modules, which took 1 to 4 s on this machine under load
+(measured: a bare rclpy node 0.9 s, the planner with its kernels 2.3 to 5 s), longer than
+the 2 s a node has to stop.
 """
 
 import signal
@@ -71,9 +80,33 @@ def run_node(name, make_node, argv=None, *, executor=None, start=None, stop=None
     Returns
     -------
     int
-        :data:`EXIT_OK` or :data:`EXIT_BAD_PARAMETERS`.
+        :data:`EXIT_OK` or :data:`EXIT_BAD_PARAMETERS`. With `argv` None (the process's own
+        program) the process exits with that code instead of returning.
 
     """
+    code = _run(name, make_node, argv, executor, start, stop)
+    if argv is None:
+        # The process's own program: end it now (see the module docstring).
+        sys.stdout.flush()
+        sys.stderr.flush()
+        _exit_process(code)
+    return code
+
+
+def _exit_process(code):
+    """
+    End the process with `code`, skipping Python's finalisation but not the C library's.
+
+    The C library's ``exit`` runs the static destructors and ``atexit`` handlers of the
+    loaded native libraries: Fast DDS's shared-memory ports and their mutexes are removed
+    there (``os._exit`` would leave them in /dev/shm).
+    """
+    import ctypes
+
+    ctypes.CDLL(None).exit(int(code))
+
+
+def _run(name, make_node, argv, executor, start, stop):
     # A shell starts background jobs with SIGINT ignored, and rclpy keeps it so; a node
     # must still stop on SIGINT.
     if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
