@@ -20,7 +20,8 @@ the requested problem itself, so the answer is its solution; the continuation on
 where Newton's method starts.
 
 The goal moves in joint space, so every member is reachable and keeps the elbow branch,
-and the holding torques at the goal (gravity, spring) follow it. Movements with via points
+and the holding torques at the goal (gravity, spring) follow it. Every member starts from
+the problem's start state (moving or at rest). Movements with via points
 are not continued (their passage times and multipliers would need a path of their own).
 """
 
@@ -55,7 +56,8 @@ def _member(problem: MovementProblem, lam: float) -> MovementProblem:
     return MovementProblem(arm=problem.arm, duration=problem.duration,
                            start_joints=problem.q0,
                            goal_joints=problem.q0 + lam * (problem.qf - problem.q0),
-                           dt=problem.dt)
+                           dt=problem.dt, start_velocity=problem.start_velocity,
+                           start_torque=problem.start_torque)
 
 
 def continue_on_goal(problem: MovementProblem, failed: TorqueChangeResult,

@@ -34,7 +34,7 @@ import numpy as np
 
 from mtc_planner.core import hamiltonian
 from mtc_planner.core.hamiltonian import idx, Kernels
-from mtc_planner.core.minjerk import minimum_jerk
+from mtc_planner.core.minjerk import minimum_jerk, point_to_point_coefficients
 from mtc_planner.core.problem import MovementProblem
 
 __all__ = ['REFERENCES', 'SIDES', 'Reference', 'reference_trajectory', 'costate_along',
@@ -208,9 +208,14 @@ def reference_trajectory(problem: MovementProblem, kind: str = 'joint') -> Refer
     if kind not in REFERENCES:
         raise ValueError(f'reference must be one of {REFERENCES}, got {kind!r}')
     T = problem.duration
+    # From a moving start the references leave with the start's velocity and acceleration
+    # (hand: J qd_0 and J qdd_0 + Jdot qd_0), so that their torque at t = 0 is z_0.
+    moving = {} if problem.at_rest else {
+        'start_velocity': problem.hand_start_velocity,
+        'start_acceleration': problem.hand_start_acceleration}
     if kind == 'hand' or problem.n_via:
         hand = minimum_jerk(problem.hand_start, problem.hand_goal, T,
-                            via=problem.via if problem.n_via else None, dt=None)
+                            via=problem.via if problem.n_via else None, dt=None, **moving)
         via_times = np.array(hand.via_times, dtype=float)
     else:
         via_times = np.zeros(0)
@@ -218,10 +223,14 @@ def reference_trajectory(problem: MovementProblem, kind: str = 'joint') -> Refer
         if problem.n != 2:
             raise ValueError(f"reference 'hand' needs a two-link arm, this one has n={problem.n}")
         return Reference('hand', via_times, problem, hand.spline)
-    # The rest-to-rest quintic (Flash & Hogan eq. 2) in joint space.
-    c = np.zeros((6, problem.n))
-    d = problem.qf - problem.q0
-    c[0], c[3], c[4], c[5] = problem.q0, 10.0 * d, -15.0 * d, 6.0 * d
+    # The rest-to-rest quintic (Flash & Hogan eq. 2) in joint space, or from a moving start
+    # the quintic leaving with its velocity and acceleration.
+    if problem.at_rest:
+        c = np.zeros((6, problem.n))
+        d = problem.qf - problem.q0
+        c[0], c[3], c[4], c[5] = problem.q0, 10.0 * d, -15.0 * d, 6.0 * d
+    else:
+        c = point_to_point_coefficients(problem.q0, problem.qf, T, problem.qd0, problem.qdd0)
     spline = _joint_spline(c, via_times / T, _via_postures(problem, via_times), T)
     return Reference('joint', via_times, problem, spline)
 

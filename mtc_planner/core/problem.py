@@ -9,6 +9,13 @@ conditions of eq. 5.4: the arm is at rest at both ends (zero velocity and accele
 torque there is the static holding torque z = g(q) - J^T F(p, 0, t) (zero in a free horizontal
 plane; gravity and spring torque otherwise), and X_0 = (q_0, 0, z_0), X_f = (q_f, 0, z_f).
 Gravity, payload and hand force belong to the :class:`~mtc_planner.core.arm.Arm`.
+
+A movement may also start from a *moving* arm (taking over an ongoing movement when the goal
+changes): ``start_velocity`` and ``start_torque`` give the measured joint velocity and actuator
+torque, so X_0 = (q_0, qd_0, z_0) as measured (z is a state of the model, so the torque stays
+continuous), and :meth:`MovementProblem.from_state` builds the problem from a full state vector.
+The start acceleration follows from the arm's forward dynamics at X_0. The movement still ends
+at rest at the goal. Time-dependent hand forces see t = 0 at the start of the new movement.
 """
 
 from __future__ import annotations
@@ -58,10 +65,11 @@ def _positive(name: str, value) -> float:
 @dataclass(frozen=True, eq=False)
 class MovementProblem:
     """
-    A movement from rest to rest, optionally through via points.
+    A movement to rest at a goal, from rest or from a moving state, optionally through via points.
 
     Give each end either as a hand position (two-link arms, solved by inverse kinematics with
-    the ``elbow`` branch) or as joint angles.
+    the ``elbow`` branch) or as joint angles. The start is at rest with the holding torque
+    unless ``start_velocity`` or ``start_torque`` is given.
 
     Parameters
     ----------
@@ -79,6 +87,11 @@ class MovementProblem:
         Inverse-kinematics branch for hand positions: 'positive' is 0 < theta_2 < pi.
     dt : float
         Sampling period of the planned trajectory, s (default 1 ms).
+    start_velocity : array_like, shape (n,), optional
+        Joint velocities at t = 0, rad/s; None (the default) is zero.
+    start_torque : array_like, shape (n,), optional
+        Actuator torque z at t = 0, N m; None (the default) is the holding torque at the
+        start posture, g(q_0) - J^T F(p_0, 0, 0).
 
     Raises
     ------
@@ -99,6 +112,8 @@ class MovementProblem:
     via: Optional[np.ndarray] = None
     elbow: str = 'positive'
     dt: float = DEFAULT_DT
+    start_velocity: Optional[np.ndarray] = None
+    start_torque: Optional[np.ndarray] = None
     _derived: dict = field(default_factory=dict, init=False, repr=False)
 
     def __post_init__(self):
@@ -137,8 +152,10 @@ class MovementProblem:
             q.setflags(write=False)
             joints[end] = q
         # A start at theta_1 near +pi and a goal near -pi are the same direction: unwrap the
-        # goal so the arm does not swing the long way round.
-        if self.start_joints is None and self.goal_joints is None:
+        # goal so the arm does not swing the long way round (also from a moving state, whose
+        # theta_1 may have left (-pi, pi]).
+        moving = self.start_velocity is not None or self.start_torque is not None
+        if self.goal_joints is None and (self.start_joints is None or moving):
             q0, qf = joints['start'], joints['goal'].copy()
             qf[0] = q0[0] + np.angle(np.exp(1j * (qf[0] - q0[0])))
             qf.setflags(write=False)
@@ -176,15 +193,70 @@ class MovementProblem:
             if k + 1 < len(via) and np.linalg.norm(v - via[k + 1]) <= _COINCIDENT_TOL:
                 raise ValueError(f'via[{k}] and via[{k + 1}] coincide; their passage times '
                                  'are degenerate')
-        z0 = self.arm.holding_torque(joints['start'], 0.0)
-        zf = self.arm.holding_torque(joints['goal'], self.duration)
         zeros = np.zeros(n)
+        hold = self.arm.holding_torque(joints['start'], 0.0)
+        qd0, z0 = zeros, hold
+        if self.start_velocity is not None:
+            qd0 = _finite('start_velocity', self.start_velocity, (n,))
+            set_(self, 'start_velocity', qd0)
+        if self.start_torque is not None:
+            z0 = _finite('start_torque', self.start_torque, (n,))
+            set_(self, 'start_torque', z0)
+        # At rest with the holding torque (given or not) the start acceleration is exactly
+        # zero, so such a problem is the rest-to-rest problem bit for bit.
+        if np.array_equal(qd0, zeros) and np.array_equal(z0, hold):
+            qdd0 = zeros.copy()
+        else:
+            qdd0 = np.asarray(self.arm.forward_dynamics(joints['start'], qd0, z0, 0.0),
+                              dtype=float)
+            if not np.all(np.isfinite(qdd0)):
+                raise ValueError('start_velocity and start_torque give a non-finite start '
+                                 f'acceleration {qdd0.tolist()} rad/s^2')
+        zf = self.arm.holding_torque(joints['goal'], self.duration)
         derived = {'q0': joints['start'], 'qf': joints['goal'], 'hand0': hand0,
-                   'handf': handf, 'x0': np.concatenate([joints['start'], zeros, z0]),
+                   'handf': handf, 'qd0': np.array(qd0, dtype=float), 'qdd0': qdd0,
+                   'x0': np.concatenate([joints['start'], qd0, z0]),
                    'xf': np.concatenate([joints['goal'], zeros, zf])}
         for value in derived.values():
             value.setflags(write=False)
         self._derived.update(derived)
+
+    @classmethod
+    def from_state(cls, arm: Arm, state, *, duration: float, goal=None, goal_joints=None,
+                   via=None, elbow: Optional[str] = None,
+                   dt: float = DEFAULT_DT) -> 'MovementProblem':
+        """
+        Return the movement from a full arm state X_0 = (q, qd, z) to rest at a goal.
+
+        Parameters
+        ----------
+        arm : Arm
+            Arm model with its environment.
+        state : array_like, shape (3n,)
+            Joint angles (rad), joint velocities (rad/s) and actuator torques (N m).
+        duration : float
+            Time from this state to the goal, s.
+        goal, goal_joints, via, dt
+            As for the class.
+        elbow : {'positive', 'negative'}, optional
+            Branch for the goal (and via) hand positions; by default that of the state's
+            posture on a two-link arm ('positive' when 0 <= theta_2 mod 2 pi < pi).
+
+        Raises
+        ------
+        ValueError
+            As the class, naming ``state`` for a wrong length or non-finite values.
+
+        """
+        if not isinstance(arm, Arm):
+            raise ValueError(f'arm must be an Arm, got {type(arm).__name__}')
+        n = arm.n
+        x = _finite('state', state, (3 * n,))
+        if elbow is None:
+            elbow = 'negative' if n == 2 and np.mod(x[1], 2.0 * np.pi) > np.pi else 'positive'
+        return cls(arm=arm, duration=duration, start_joints=x[:n], goal=goal,
+                   goal_joints=goal_joints, via=via, elbow=elbow, dt=dt,
+                   start_velocity=x[n:2 * n], start_torque=x[2 * n:])
 
     # ------------------------------------------------------------------ derived quantities
     @property
@@ -213,8 +285,39 @@ class MovementProblem:
         return self._derived['handf']
 
     @property
+    def qd0(self) -> np.ndarray:
+        """Return the start joint velocities, rad/s, shape (n,) (zero at rest)."""
+        return self._derived['qd0']
+
+    @property
+    def qdd0(self) -> np.ndarray:
+        """Return the start joint accelerations (forward dynamics at X_0), rad/s^2, (n,)."""
+        return self._derived['qdd0']
+
+    @property
+    def z0(self) -> np.ndarray:
+        """Return the start actuator torque, N m, shape (n,)."""
+        return self._derived['x0'][2 * self.n:]
+
+    @property
+    def at_rest(self) -> bool:
+        """Return whether the start is at rest with its holding torque (zero acceleration)."""
+        return not (np.any(self.qd0) or np.any(self.qdd0))
+
+    @property
+    def hand_start_velocity(self) -> np.ndarray:
+        """Return the hand velocity at the start, J(q_0) qd_0, m/s, shape (2,)."""
+        return np.asarray(self.arm.hand_velocity(self.q0, self.qd0), dtype=float)
+
+    @property
+    def hand_start_acceleration(self) -> np.ndarray:
+        """Return the hand acceleration at the start, J qdd_0 + Jdot qd_0, m/s^2, (2,)."""
+        return np.asarray(self.arm.hand_acceleration(self.q0, self.qd0, self.qdd0),
+                          dtype=float)
+
+    @property
     def x0(self) -> np.ndarray:
-        """Return the initial state X_0 = (q_0, 0, z_0) of eq. 5.4, shape (3n,)."""
+        """Return the initial state X_0 = (q_0, qd_0, z_0) of eq. 5.4, shape (3n,)."""
         return self._derived['x0']
 
     @property

@@ -4,7 +4,7 @@
 The Newton-like shooting scheme of Uno, Kawato & Suzuki (1989), section 5, as published.
 
 Guess the initial costate alpha = psi(t_0) (eq. 5.8), integrate the state and the costate
-forward from X(t_0) = X_0 (eq. 5.6), and measure the residual E = X_f - X(t_f) (eq. 5.7).
+forward from X(t_0) = X_0 (eq. 5.6; X_0 may be a moving state), and measure the residual E = X_f - X(t_f) (eq. 5.7).
 The matrix S(alpha, eps) of eq. 5.10 is built column by column from E(alpha + eps e_j) for
 j = 1..3n, and alpha is updated by the slowed-down Newton step (eq. 5.11 with the slowdown
 factor of Fig. 9)::
@@ -115,7 +115,9 @@ class PaperShooting:
     def _scale(self) -> np.ndarray:
         """Return the natural units of the components of E, shape (3n,)."""
         prob, n = self.problem, self.problem.n
-        dq = max(float(np.max(np.abs(prob.qf - prob.q0))), 1e-3)
+        # A moving start adds its velocity's reach over the movement (zero at rest).
+        dq = max(float(np.max(np.abs(prob.qf - prob.q0))),
+                 float(np.max(np.abs(prob.qd0))) * prob.duration, 1e-3)
         mass = np.linalg.norm(prob.arm.inertia_matrix(prob.q0), 2)
         torque = max(mass * dq / prob.duration ** 2, float(np.max(np.abs(prob.x0[idx.z(n)]))),
                      float(np.max(np.abs(prob.xf[idx.z(n)]))))
