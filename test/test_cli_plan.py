@@ -152,3 +152,35 @@ def test_stdout_without_output_and_lazy_matplotlib():
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)
     assert KEYS <= set(doc)
+
+
+# A moving state of the Table 1 arm: angles rad, velocities rad/s, torques N m.
+STATE = ['0.3', '1.6', '1.5', '-0.9', '0.4', '-0.2']
+MOVING = ['--start-state', *STATE, '--goal', '-0.05', '0.30', '--duration', '0.45']
+
+
+@pytest.mark.parametrize('model', ['min-torque-change', 'min-jerk'])
+def test_start_state_plans_from_the_moving_arm(model, tmp_path, capsys):
+    rc, doc, err = _run(['--model', model, *MOVING], tmp_path, capsys)
+    assert rc == 0, err
+    state = np.array(STATE, dtype=float)
+    np.testing.assert_allclose(doc['joint_positions'][0], state[:2], atol=1e-9)
+    np.testing.assert_allclose(doc['joint_velocities'][0], state[2:4], atol=1e-9)
+    np.testing.assert_allclose(doc['torques'][0], state[4:], atol=1e-8)
+    np.testing.assert_allclose(doc['hand'][-1], [-0.05, 0.30], atol=1e-9)
+
+
+@pytest.mark.parametrize('args, option', [
+    (['--start', '0.075', '0.45', *MOVING], '--start-state'),
+    (['--start-state', *STATE[:5], '--goal', '-0.05', '0.30', '--duration', '0.45'],
+     '--start-state'),
+    (['--start-state', *STATE[:5], 'nan', '--goal', '-0.05', '0.30', '--duration', '0.45'],
+     '--start-state'),
+    (['--goal', '-0.05', '0.30', '--duration', '0.45'], '--start'),
+    ([*MOVING, '--model', 'min-jerk', '--elbow', 'negative'], '--elbow'),
+])
+def test_bad_start_state_exits_2_naming_the_option(args, option, tmp_path, capsys):
+    rc, doc, err = _run(args, tmp_path, capsys)
+    assert rc == 2 and doc is None
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and option in lines[0], err

@@ -26,6 +26,10 @@ Examples
         --duration 1.0 --output plan.json --plot plan.png      (one line)
     mtc-plan --start 0.25 0.40 --goal 0.35 -0.20 --duration 0.8 --gravity 0 9.81
         --elbow negative --repeat 20                           (one line)
+    mtc-plan --start-state 0.3 1.6 1.5 -0.9 0.4 -0.2 --goal -0.05 0.30 --duration 0.45
+
+``--start-state`` starts from a moving arm (joint angles, velocities and torques) instead of
+a hand position at rest; the movement ends at rest at the goal.
 
 """
 
@@ -55,7 +59,9 @@ EXIT_USAGE = 2
 EXIT_NOT_CONVERGED = 3
 
 # Problem fields and arm settings, mapped to the option that sets them (for error messages).
-_FIELD_OPTIONS = {'start': '--start', 'goal': '--goal', 'via': '--via', 'duration': '--duration',
+_FIELD_OPTIONS = {'start': '--start', 'state': '--start-state', 'start_joints': '--start-state',
+                  'start_velocity': '--start-state', 'start_torque': '--start-state',
+                  'goal': '--goal', 'via': '--via', 'duration': '--duration',
                   'dt': '--dt', 'elbow': '--elbow', 'stiffness': '--spring-k',
                   'anchor': '--spring-anchor', 'gravity': '--gravity',
                   'payload_mass': '--payload'}
@@ -117,8 +123,12 @@ def build_parser() -> argparse.ArgumentParser:
                 'torque change) and write it as JSON.')
     p.add_argument('--model', choices=MODELS, default='min-torque-change',
                    help='planning model (default: min-torque-change)')
-    p.add_argument('--start', nargs=2, type=_finite, required=True, metavar=('X', 'Y'),
-                   help='start hand position, m')
+    p.add_argument('--start', nargs=2, type=_finite, metavar=('X', 'Y'),
+                   help='start hand position at rest, m (or --start-state)')
+    p.add_argument('--start-state', nargs='+', type=_finite, metavar='V',
+                   help='start from a moving arm: Q1 Q2 W1 W2 Z1 Z2, joint angles (rad), '
+                        'velocities (rad/s) and torques (N m); 3n numbers for an n-link '
+                        '--arm (instead of --start)')
     p.add_argument('--goal', nargs=2, type=_finite, required=True, metavar=('X', 'Y'),
                    help='goal hand position, m')
     p.add_argument('--via', nargs=2, type=_finite, action='append', default=[],
@@ -133,8 +143,9 @@ def build_parser() -> argparse.ArgumentParser:
                    metavar=('GX', 'GY'), help='gravity in the plane, m/s^2 (default 0 0)')
     p.add_argument('--payload', type=_non_negative, default=0.0, metavar='KG',
                    help='mass held in the hand, kg')
-    p.add_argument('--elbow', choices=('positive', 'negative'), default='positive',
-                   help='inverse-kinematics branch (default positive: 0 < theta2 < pi)')
+    p.add_argument('--elbow', choices=('positive', 'negative'),
+                   help='inverse-kinematics branch (default positive: 0 < theta2 < pi; with '
+                        "--start-state the state's own)")
     p.add_argument('--arm', metavar='PARAMS.yaml', help='arm parameters (default Table 1)')
     p.add_argument('--dt', type=_positive, default=1e-3, metavar='S',
                    help='sampling period of the output, s (default 0.001)')
@@ -169,6 +180,24 @@ def _option_for(message: str) -> str:
     return _FIELD_OPTIONS.get(first, '--start/--goal/--via')
 
 
+def start_error(args, n: int):
+    """
+    Return why the start options are wrong, or None.
+
+    Exactly one of --start and --start-state (3n numbers for an n-link arm) must be given;
+    the message names the option.
+    """
+    if args.start is not None and args.start_state is not None:
+        return 'argument --start-state: give either --start or --start-state, not both'
+    if args.start is None and args.start_state is None:
+        return ('argument --start: one of --start (X Y) and --start-state '
+                '(Q1 Q2 W1 W2 Z1 Z2) is required')
+    if args.start_state is not None and len(args.start_state) != 3 * n:
+        return (f'argument --start-state: expected {3 * n} numbers (angles, velocities, '
+                f'torques of {n} joints), got {len(args.start_state)}')
+    return None
+
+
 def _problem(args) -> MovementProblem:
     """Build the movement problem from parsed arguments, or raise _UsageError."""
     if (args.spring_k is None) != (args.spring_anchor is None):
@@ -177,8 +206,16 @@ def _problem(args) -> MovementProblem:
     try:
         force = Spring(args.spring_k, args.spring_anchor) if args.spring_k else None
         arm = Arm(params, gravity=args.gravity, payload_mass=args.payload, hand_force=force)
+        error = start_error(args, arm.n)
+        if error:
+            raise _UsageError(error)
+        if args.start_state is not None:
+            return MovementProblem.from_state(arm, args.start_state, duration=args.duration,
+                                              goal=args.goal, via=args.via or None,
+                                              elbow=args.elbow, dt=args.dt)
         return MovementProblem(arm=arm, duration=args.duration, start=args.start,
-                               goal=args.goal, via=args.via or None, elbow=args.elbow,
+                               goal=args.goal, via=args.via or None,
+                               elbow=args.elbow or 'positive',
                                dt=args.dt)
     except ValueError as exc:
         raise _UsageError(f'argument {_option_for(str(exc))}: {exc}') from None
@@ -310,6 +347,8 @@ def main(argv=None) -> int:
                 except ValueError as exc:
                     if args.method is not None and 'method' in str(exc):
                         raise _UsageError(f'argument --method: {exc}') from None
+                    if 'elbow' in str(exc):
+                        raise _UsageError(f'argument --elbow: {exc}') from None
                     raise _UsageError(f'argument --model: {exc}') from None
                 results.append(res)
                 times.append(res.solve_time)

@@ -30,7 +30,7 @@ import time
 
 import numpy as np
 
-from mtc_planner.cli.plan import build_parser as plan_parser
+from mtc_planner.cli.plan import build_parser as plan_parser, start_error
 from mtc_planner.ros import convert
 from mtc_planner.ros.dds_env import use_project_profile
 
@@ -78,18 +78,29 @@ def request_from_args(args, request_id):
 
     if (args.spring_k is None) != (args.spring_anchor is None):
         raise _UsageError('argument --spring-k: --spring-k and --spring-anchor go together')
+    params = _load_arm(args.arm) if args.arm else None
     msg = PlanRequest(request_id=request_id, model=args.model, duration=float(args.duration),
-                      sample_period=float(args.dt), elbow=args.elbow,
+                      sample_period=float(args.dt), elbow=args.elbow or '',
                       method=args.method or '', payload_mass=float(args.payload),
                       spring_stiffness=float(args.spring_k or 0.0))
-    msg.start.x, msg.start.y = args.start
+    n = len(params.mass) if args.arm else 2
+    error = start_error(args, n)
+    if error:
+        raise _UsageError(error)
+    if args.start_state is not None:
+        # The full state goes in start_state (position, velocity, effort); start stays 0.
+        state = [float(v) for v in args.start_state]
+        msg.start_state.position = state[:n]
+        msg.start_state.velocity = state[n:2 * n]
+        msg.start_state.effort = state[2 * n:]
+    else:
+        msg.start.x, msg.start.y = args.start
     msg.goal.x, msg.goal.y = args.goal
     msg.via_points = [Point(x=x, y=y) for x, y in args.via]
     msg.gravity.x, msg.gravity.y = args.gravity
     if args.spring_anchor is not None:
         msg.spring_anchor.x, msg.spring_anchor.y = args.spring_anchor
     if args.arm:
-        params = _load_arm(args.arm)
         for name, value in params.to_dict().items():
             setattr(msg.arm, name, value)
     return msg

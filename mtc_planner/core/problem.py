@@ -27,7 +27,7 @@ import numpy as np
 
 from mtc_planner.core.arm import Arm
 
-__all__ = ['MovementProblem', 'DEFAULT_DT', 'ELBOWS']
+__all__ = ['MovementProblem', 'DEFAULT_DT', 'ELBOWS', 'posture_elbow']
 
 # Default sampling period of planned trajectories, s (1 kHz, the project's control rate).
 DEFAULT_DT = 1e-3
@@ -49,6 +49,16 @@ def _finite(name: str, value, shape) -> np.ndarray:
         raise ValueError(f'{name} must be finite, got {arr.tolist()}')
     arr.setflags(write=False)
     return arr
+
+
+def posture_elbow(q) -> str:
+    """
+    Return the elbow branch of a posture: 'negative' when pi < theta_2 mod 2 pi < 2 pi.
+
+    Any other posture (two-link or not, stretched or folded) is 'positive'.
+    """
+    q = np.asarray(q, dtype=float)
+    return 'negative' if q.size == 2 and np.mod(q[1], 2.0 * np.pi) > np.pi else 'positive'
 
 
 def _positive(name: str, value) -> float:
@@ -253,7 +263,7 @@ class MovementProblem:
         n = arm.n
         x = _finite('state', state, (3 * n,))
         if elbow is None:
-            elbow = 'negative' if n == 2 and np.mod(x[1], 2.0 * np.pi) > np.pi else 'positive'
+            elbow = posture_elbow(x[:n])
         return cls(arm=arm, duration=duration, start_joints=x[:n], goal=goal,
                    goal_joints=goal_joints, via=via, elbow=elbow, dt=dt,
                    start_velocity=x[n:2 * n], start_torque=x[2 * n:])

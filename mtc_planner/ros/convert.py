@@ -35,7 +35,7 @@ import numpy as np
 
 from mtc_planner.core.arm import Arm, ArmParams
 from mtc_planner.core.forces import Spring
-from mtc_planner.core.problem import MovementProblem
+from mtc_planner.core.problem import MovementProblem, posture_elbow
 from mtc_planner.ros.cdr import ENCAPSULATION, CdrError, CdrReader, CdrWriter, Field
 
 __all__ = [
@@ -237,6 +237,38 @@ def _check_reachable(name, point, arm):
             f'{r:.6g} m from the shoulder is outside the workspace [{rmin:.6g}, {rmax:.6g}] m')
 
 
+def _joint_array(name, values, n, optional=True):
+    """Return a request's per-joint array (n,), None when empty and optional, or raise."""
+    arr = np.asarray(list(values), dtype=float)
+    if arr.size == 0 and optional:
+        return None
+    if arr.shape != (n,):
+        raise _invalid(f'{name} must have {n} values (one per joint), got {arr.size}')
+    if not np.all(np.isfinite(arr)):
+        raise _invalid(f'{name} must be finite, got {arr.tolist()}')
+    return arr
+
+
+def _start_state(msg, n):
+    """
+    Return the request's ``start_state`` as (q, qd or None, z or None), or None if unused.
+
+    An empty ``position`` means the start is the hand point ``start`` at rest; then velocity
+    and effort must be empty too. Empty velocity: at rest; empty effort: the holding torque.
+    """
+    state = getattr(msg, 'start_state', None)
+    if state is None:
+        return None
+    q = _joint_array('start_state.position', state.position, n)
+    if q is None:
+        for name in ('velocity', 'effort'):
+            if len(getattr(state, name)):
+                raise _invalid(f'start_state.{name} is given without start_state.position')
+        return None
+    return (q, _joint_array('start_state.velocity', state.velocity, n),
+            _joint_array('start_state.effort', state.effort, n))
+
+
 def plan_spec_from_request(msg, defaults, start_joints=None):
     """
     Check a PlanRequest and build the movement problem it asks for.
@@ -248,8 +280,11 @@ def plan_spec_from_request(msg, defaults, start_joints=None):
     defaults : PlannerDefaults
         Values for the fields the request leaves empty, and the limits.
     start_joints : array_like, shape (2,), optional
-        Start from these joint angles (rad) instead of the request's ``start`` hand position
-        (the planner's ``goal`` topic plans from the arm's current posture).
+        Start from these joint angles (rad) at rest instead of the request's ``start`` hand
+        position (the planner's ``goal`` topic plans from the arm's current posture); it
+        takes precedence over ``start_state``. Otherwise a request whose
+        ``start_state.position`` is not empty starts from that moving state (velocity empty:
+        zero; effort empty: the holding torque; elbow empty: the posture's branch).
 
     Returns
     -------
@@ -262,7 +297,8 @@ def plan_spec_from_request(msg, defaults, start_joints=None):
         a non-positive or too long duration, a bad sample period, an unknown model or elbow,
         bad arm parameters, a negative spring stiffness or payload, coinciding points) and
         ``STATUS_UNREACHABLE`` for a start, goal or via point outside the workspace; the
-        message names the field.
+        message names the field (``start_state.velocity`` for a wrong length or NaN there,
+        and so on).
 
     """
     model = msg.model or defaults.model
@@ -293,7 +329,9 @@ def plan_spec_from_request(msg, defaults, start_joints=None):
         raise _invalid(f'sample_period {dt} s would make {samples:.3g} samples over '
                        f'{duration} s (at most {defaults.max_samples})')
     goal = _plane('goal', msg.goal)
-    start = None if start_joints is not None else _plane('start', msg.start)
+    state = getattr(msg, 'start_state', None)
+    from_state = start_joints is None and state is not None and len(state.position) > 0
+    start = None if start_joints is not None or from_state else _plane('start', msg.start)
     via = [_plane(f'via_points[{k}]', p) for k, p in enumerate(msg.via_points)]
     stiffness = _finite_number('spring_stiffness', msg.spring_stiffness)
     if stiffness < 0.0:
@@ -312,6 +350,9 @@ def plan_spec_from_request(msg, defaults, start_joints=None):
     if payload > MAX_PAYLOAD:
         raise _invalid(f'payload_mass must be at most {MAX_PAYLOAD:g} kg, got {payload} kg')
     params = _arm_params(msg.arm, defaults.params)
+    moving = None if start_joints is not None else _start_state(msg, params.n)
+    if moving is not None:
+        elbow = msg.elbow or posture_elbow(moving[0])
     arm = Arm(params, gravity=gravity, payload_mass=payload,
               hand_force=Spring(stiffness, anchor) if stiffness > 0.0 else None)
     if start is not None:
@@ -322,14 +363,23 @@ def plan_spec_from_request(msg, defaults, start_joints=None):
     if start is not None and not via and np.array_equal(start, goal):
         raise _invalid(f'goal equals start ({start[0]:.6g}, {start[1]:.6g}) m: '
                        'there is no movement to plan')
+    if moving is not None:
+        start_joints = moving[0]
+    velocity, torque = (None, None) if moving is None else moving[1:]
     try:
         problem = MovementProblem(
             arm=arm, duration=duration, start=start, goal=goal,
             start_joints=None if start_joints is None else np.asarray(start_joints, float),
-            via=np.array(via) if via else None, elbow=elbow, dt=dt)
+            via=np.array(via) if via else None, elbow=elbow, dt=dt,
+            start_velocity=velocity, start_torque=torque)
     except ValueError as error:
-        # The core spells the via points' field 'via'; the message names the request's.
-        raise _invalid(str(error).replace('via[', 'via_points[')) from None
+        # The core spells the via points' and the state's fields its own way; the message
+        # names the request's.
+        text = str(error).replace('via[', 'via_points[')
+        for core, field_name in (('start_velocity', 'start_state.velocity'),
+                                 ('start_torque', 'start_state.effort')):
+            text = text.replace(core, field_name)
+        raise _invalid(text) from None
     return PlanSpec(request_id=msg.request_id, model=model, method=msg.method or defaults.method,
                     problem=problem)
 
