@@ -64,7 +64,7 @@ def test_every_claim_has_its_fields_and_a_bool_verdict(rep):
     assert len(summary['claims']) >= 30
     for c in summary['claims']:
         assert set(c) >= {'paper', 'figure', 'claim', 'numbers', 'holds', 'note', 'key'}
-        assert c['paper'] in (R.UNO, R.FLASH_HOGAN)
+        assert c['paper'] in R.PAPERS
         assert isinstance(c['holds'], bool)
         assert isinstance(c['numbers'], dict) and c['numbers'], c['claim']
         assert c['key'] in R.FIGURES
@@ -296,3 +296,38 @@ def test_bad_input_is_rejected():
         R.sweep_point('T3-T5', 'left', 0.05, R.MJ)
     with pytest.raises(ValueError, match='unknown figure'):
         R.Reproduction().figure('fig99')
+
+
+def test_double_step_recomputed(rep):
+    """The double-step numbers from independent plans: superposition, replans, path lengths."""
+    from mtc_planner.core.double_step import DOUBLE_STEP as spec
+
+    arm = Arm()
+    a, b, c = (np.array(TARGETS[n]) for n in (spec.start, spec.goal, spec.new_goal))
+    x1 = minimum_jerk(a, b, spec.first_duration, dt=None).spline
+    x2 = minimum_jerk(np.zeros(2), c - b, spec.second_duration, dt=None).spline
+    rows = {(r['switch_s'], r['strategy']): r for r in rep.figure('double_step').table.rows}
+    first = plan(MovementProblem(arm=arm, duration=spec.first_duration, start=a, goal=b))
+    for ts in spec.switch_times:
+        # Superposition: the whole path is x1 (held at B after T1) plus x2 from the jump.
+        t = np.arange(0.0, ts + spec.second_duration + 5e-4, 1e-3)
+        path = x1(np.minimum(t, spec.first_duration)) + x2(np.clip(t - ts, 0.0, None))
+        length = np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))
+        assert rows[(ts, 'min-jerk superpose')]['path_length_mm'] == pytest.approx(
+            1e3 * length, abs=1e-6)
+        # Torque change replanned from the first movement's state at ts.
+        k = int(round(ts / 1e-3))
+        state = np.concatenate([first.joint_positions[k], first.joint_velocities[k],
+                                first.torques[k]])
+        second = plan(MovementProblem.from_state(arm, state, duration=spec.second_duration,
+                                                 goal=c))
+        whole = np.concatenate([first.hand[:k], second.hand])
+        length = np.sum(np.linalg.norm(np.diff(whole, axis=0), axis=1))
+        assert rows[(ts, 'min-torque-change')]['path_length_mm'] == pytest.approx(
+            1e3 * length, abs=1e-6)
+        assert rows[(ts, 'min-torque-change')]['cost_torque_change'] == pytest.approx(
+            second.cost_torque_change, rel=1e-9)
+        assert rows[(ts, 'min-jerk replan')]['cost_jerk'] < \
+            rows[(ts, 'min-jerk superpose')]['cost_jerk']
+    cont = _claim(rep, 'double_step', 'Superposing')
+    assert cont.holds and cont.numbers['largest_jump'] <= R.HANDOVER_ATOL

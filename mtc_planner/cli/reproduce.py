@@ -27,6 +27,7 @@ import time
 
 import numpy as np
 
+from mtc_planner.core.metrics import hand_speed
 from mtc_planner.core.mtc import warmup
 from mtc_planner.core.reproduction import (CURVATURE_MIN_SPEED, FIG9_GAMMA, FIGURES, MJ,
                                            Reproduction,
@@ -496,11 +497,42 @@ def _draw_sweep(fig_result, path, dpi):
     plt.close(fig)
 
 
+def _draw_double_step(fig_result, path, dpi):
+    plt = _pyplot()
+    d = fig_result.data
+    switches = sorted({tr.switch_time for tr in d['trials']})
+    fig, axes = plt.subplots(2, len(switches), figsize=(4.2 * len(switches), 7.5))
+    style = {'min-torque-change': ('k', '-'), 'min-jerk replan': ('C0', '--'),
+             'min-jerk superpose': ('C3', ':')}
+    for col, ts in enumerate(switches):
+        top, bottom = axes[0, col], axes[1, col]
+        for tr in (tr for tr in d['trials'] if tr.switch_time == ts):
+            color, ls = style[tr.strategy]
+            k = int(np.searchsorted(tr.t, ts))
+            top.plot(tr.position[:, 0], tr.position[:, 1], ls, color=color, lw=1.4,
+                     label=tr.strategy)
+            top.plot(*tr.position[k], '.', color=color, ms=7)
+            bottom.plot(tr.t, hand_speed(tr.velocity), ls, color=color, lw=1.4,
+                        label=tr.strategy)
+        _targets(top, d['targets'])
+        _path_axes(top, f'target jumps at {1e3 * ts:.0f} ms (dot: hand-over)')
+        bottom.axvline(ts, color='0.5', lw=0.8, ls=':')
+        bottom.set_xlabel('t (s)')
+        bottom.set_ylabel('hand speed (m/s)')
+        bottom.set_title('speed', fontsize=10)
+        bottom.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8, loc='best')
+    fig.suptitle('Double step: torque change and both minimum-jerk take-overs', fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+
+
 DRAW = {
     'uno_fig3': _draw_uno_fig3, 'uno_fig4': _draw_uno_fig4, 'uno_fig5': _draw_uno_fig5,
     'uno_fig6': _draw_uno_fig6, 'uno_fig7': _draw_uno_fig7, 'uno_fig9': _draw_uno_fig9,
     'fh_fig1': _draw_fh_fig1, 'fh_fig10a': _draw_fh_fig10a, 'fh_vmax': _draw_fh_vmax,
-    'fh_fig11': _draw_fh_fig11, 'sweep': _draw_sweep,
+    'fh_fig11': _draw_fh_fig11, 'sweep': _draw_sweep, 'double_step': _draw_double_step,
 }
 """Figure key to drawing function ``draw(FigureResult, path, dpi)``."""
 

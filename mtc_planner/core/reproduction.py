@@ -3,6 +3,9 @@
 """
 Reproduce the figures and check the claims of Uno et al. (1989) and Flash & Hogan (1985).
 
+The double-step figure (a target jump mid-movement, Flash & Henis 1991) is computed by
+:mod:`~mtc_planner.core.double_step` and its claims decided here.
+
 Pure computation (numpy/scipy and the project's planners, no plotting): every figure is a
 :class:`FigureResult` holding the planned movements of both models (:class:`Curve`), the
 figure's table (C_T of both models, peak speed, number of speed peaks, signed maximum
@@ -50,6 +53,7 @@ from scipy.interpolate import CubicSpline
 from scipy.spatial import cKDTree
 
 from mtc_planner.core.arm import Arm, ArmParams
+from mtc_planner.core.double_step import DOUBLE_STEP, run_double_step, STRATEGIES
 from mtc_planner.core.metrics import (chord_deviation, chord_geometry, curvature, hand_speed,
                                       number_of_speed_peaks, speed_peaks, via_time_ratio)
 from mtc_planner.core.minjerk import minimum_jerk, MinJerkResult, optimal_via_time
@@ -58,7 +62,8 @@ from mtc_planner.core.problem import MovementProblem
 from mtc_planner.core.targets import MOVEMENTS, Movement, TARGETS, VIA_OFFSET
 
 __all__ = ['Claim', 'Curve', 'Comparison', 'Table', 'FigureResult', 'Settings',
-           'Reproduction', 'FIGURES', 'TC', 'MJ', 'UNO', 'FLASH_HOGAN', 'FH_MOVEMENTS',
+           'Reproduction', 'FIGURES', 'TC', 'MJ', 'UNO', 'FLASH_HOGAN', 'FLASH_HENIS',
+           'HOFF_ARBIB', 'THIS_PROJECT', 'PAPERS', 'HANDOVER_ATOL', 'FH_MOVEMENTS',
            'SWEEP_CHORDS', 'PATH_REL', 'SIMILAR_REL', 'ISOCHRONY_TOL', 'TIMING_TOL',
            'CURVATURE_MIN_SPEED', 'FIG9_REL', 'VMAX_CONSTANT', 'curve_of', 'path_distance',
            'bulge_from_shoulder', 'mirror_points', 'speed_valley', 'curvature_peak',
@@ -68,6 +73,11 @@ TC = 'min-torque-change'
 MJ = 'min-jerk'
 UNO = 'Uno et al. 1989'
 FLASH_HOGAN = 'Flash & Hogan 1985'
+FLASH_HENIS = 'Flash & Henis 1991'
+HOFF_ARBIB = 'Hoff & Arbib 1993'
+THIS_PROJECT = 'this project'
+# Every source a claim names (the last: observations of this project's own experiments).
+PAPERS = (UNO, FLASH_HOGAN, FLASH_HENIS, HOFF_ARBIB, THIS_PROJECT)
 MODEL_NAMES = {TC: 'torque change', MJ: 'minimum jerk'}
 
 # ----------------------------------------------------------------------------- criteria
@@ -80,6 +90,9 @@ FIG9_REL = 0.02
 # Paths that the minimum-jerk model makes identical, and speed profiles it makes equal, agree
 # to round-off; this bound (m, or m/s) separates round-off from a real difference.
 IDENTICAL_ATOL = 1e-6
+# A hand-over is continuous when position (m), velocity (m/s), acceleration (m/s^2) and
+# torque (N m) jump by less than this at it (round-off of the state hand-over).
+HANDOVER_ATOL = 1e-9
 # Two torque-change paths are "not symmetric" when they differ by more than this, m.
 ASYMMETRY_ATOL = 1e-3
 # Fig. 6: the paper's spring force range along the path, N, and the tolerance used, N.
@@ -1579,6 +1592,78 @@ def _series_key(key) -> str:
     return f'{ch}/{side}/{MODEL_NAMES[model]}'
 
 
+def _double_step(rep: Reproduction) -> FigureResult:
+    """Compute the double-step figure: a target jump at three times, three take-overs."""
+    spec = DOUBLE_STEP
+    trials = run_double_step(spec, dt=DT)
+    by = {(tr.switch_time, tr.strategy): tr.numbers for tr in trials}
+    switches = sorted({tr.switch_time for tr in trials})
+    jumps = ('jump_position_m', 'jump_velocity_m_s', 'jump_acceleration_m_s2')
+
+    def worst(strategy, keys):
+        return max(by[(ts, strategy)][k] for ts in switches for k in keys)
+
+    sup, rep_mj, tc = STRATEGIES[2], STRATEGIES[1], STRATEGIES[0]
+    end_error = max(abs(by[(ts, sup)]['end_time_s'] - ts - spec.second_duration)
+                    + by[(ts, sup)]['final_error_m'] for ts in switches)
+    longer = {s: all(by[(a, s)]['path_length'] < by[(b, s)]['path_length']
+                     for a, b in zip(switches, switches[1:])) for s in STRATEGIES}
+    claims = [
+        Claim(FLASH_HENIS, 'double step', 'Superposing a minimum-jerk movement from 0 to '
+              'C - B, started at the jump, on the ongoing movement A -> B keeps the hand\'s '
+              'position, velocity and acceleration continuous at the jump and ends at rest at '
+              'C after T2.',
+              {'largest_jump': worst(sup, jumps), 'end_error': end_error},
+              holds=worst(sup, jumps) <= HANDOVER_ATOL and end_error <= HANDOVER_ATOL),
+        Claim(HOFF_ARBIB, 'double step', 'Replanning from the moving state (minimum jerk from '
+              'the hand\'s position, velocity and acceleration; torque change from '
+              'X = (q, qd, z)) is continuous at the jump, torque included.',
+              {'largest_jump_min_jerk': worst(rep_mj, jumps + ('jump_torque_Nm',)),
+               'largest_jump_torque_change': worst(tc, jumps + ('jump_torque_Nm',))},
+              holds=max(worst(rep_mj, jumps + ('jump_torque_Nm',)),
+                        worst(tc, jumps + ('jump_torque_Nm',))) <= 1e3 * HANDOVER_ATOL),
+        Claim(HOFF_ARBIB, 'double step', 'Replanning minimum jerk from the state has a lower '
+              'C_J after the jump than the superposition, at every jump time (it is the '
+              'minimum over all paths from that state).',
+              {f'{ts:g}_s': {'replan': by[(ts, rep_mj)]['cost_jerk'],
+                             'superpose': by[(ts, sup)]['cost_jerk']} for ts in switches},
+              holds=all(by[(ts, rep_mj)]['cost_jerk'] < by[(ts, sup)]['cost_jerk']
+                        for ts in switches)),
+        Claim(THIS_PROJECT, 'double step', 'The later the target jumps, the longer the hand '
+              'path (every strategy).',
+              {s: [by[(ts, s)]['path_length'] for ts in switches] for s in STRATEGIES},
+              holds=all(longer.values())),
+    ]
+    columns = [('switch_s', 'jump at (s)'), ('strategy', 'take-over'),
+               ('peak_speed', 'peak speed (m/s)'), ('speed_peaks', 'speed peaks'),
+               ('path_length_mm', 'path length (mm)'), ('reach_time_s', 'within 1 mm of C (s)'),
+               ('largest_jump', 'largest jump at the hand-over'),
+               ('cost_jerk', 'C_J after the jump (m^2/s^5)'),
+               ('cost_torque_change', 'C_T after the jump (N^2 m^2/s)'),
+               ('converged', 'converged')]
+    rows = [{'switch_s': tr.switch_time, 'strategy': tr.strategy,
+             'peak_speed': tr.numbers['peak_speed'], 'speed_peaks': tr.numbers['speed_peaks'],
+             'path_length_mm': 1e3 * tr.numbers['path_length'],
+             'reach_time_s': tr.numbers['reach_time_s'],
+             'largest_jump': max(tr.numbers[k] for k in jumps),
+             'cost_jerk': tr.numbers['cost_jerk'],
+             'cost_torque_change': tr.numbers['cost_torque_change'],
+             'converged': tr.numbers['converged']} for tr in trials]
+    distance = {f'{ts:g}_s': 1e3 * path_distance(
+        next(tr.position for tr in trials if (tr.switch_time, tr.strategy) == (ts, rep_mj)),
+        next(tr.position for tr in trials if (tr.switch_time, tr.strategy) == (ts, sup)))
+        for ts in switches}
+    remark = (f'{spec.label} at ' + ', '.join(f'{1e3 * ts:.0f}' for ts in switches)
+              + f' ms into the {spec.first_duration:g} s movement, {spec.second_duration:g} s '
+              'from the jump to rest at the new target. Replanned and superposed minimum-jerk '
+              'paths differ by ' + ', '.join(f'{d:.1f}' for d in distance.values())
+              + ' mm (largest distance between the paths).')
+    data = {'trials': trials, 'targets': (spec.start, spec.goal, spec.new_goal)}
+    return FigureResult('double_step', FLASH_HENIS, 'double step',
+                        'A target jump mid-movement taken over three ways', {}, data,
+                        Table(columns, rows), claims, remark=remark)
+
+
 FIGURES = {
     'uno_fig3': ('Uno et al. Fig. 3', _uno_fig3),
     'uno_fig4': ('Uno et al. Fig. 4', _uno_fig4),
@@ -1591,5 +1676,6 @@ FIGURES = {
     'fh_vmax': ('Flash & Hogan V_max = 1.875 A/t', _fh_vmax),
     'fh_fig11': ('Flash & Hogan Fig. 11', _fh_fig11),
     'sweep': ('Open question: one or two speed peaks', _sweep),
+    'double_step': ('Double step: the target jumps mid-movement', _double_step),
 }
 """Figure key to (progress label, computing function), in README order."""
