@@ -396,3 +396,22 @@ def test_front_door_takeover_errors():
     with pytest.raises(ValueError, match='switch_time'):
         plan(prob1, model='min-jerk', min_jerk_takeover='superpose', ongoing=first,
              ongoing_time=-1.0)
+
+
+def test_state_at_matches_the_samples_of_both_models():
+    from mtc_planner.core.planner import state_at
+
+    prob = _problem('fig7a')
+    for model in ('min-torque-change', 'min-jerk'):
+        res = plan(prob, model=model)
+        for k in (0, 137, 400, res.t.size - 1):
+            np.testing.assert_allclose(state_at(res, res.t[k]), _state(res, k), rtol=0,
+                                       atol=1e-9)
+        np.testing.assert_allclose(state_at(res, res.t[-1] + 1.0), _state(res, -1), atol=1e-9)
+    # A superposed plan too (its spline is the superposition).
+    prob1, first = _first_movement()
+    second = MovementProblem.from_state(prob1.arm, _state(first, 50), duration=0.4,
+                                        goal=TARGETS['T5'])
+    sup = plan(second, model='min-jerk', min_jerk_takeover='superpose', ongoing=first,
+               ongoing_time=first.t[50])
+    np.testing.assert_allclose(state_at(sup, sup.t[321]), _state(sup, 321), atol=1e-9)

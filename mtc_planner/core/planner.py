@@ -29,7 +29,7 @@ from mtc_planner.core.result import Status
 from mtc_planner.core.superposition import superpose
 
 __all__ = ['MODELS', 'TAKEOVERS', 'MinJerkPlan', 'plan', 'plan_min_jerk',
-           'plan_min_jerk_superposed']
+           'plan_min_jerk_superposed', 'state_at']
 
 MODELS = ('min-torque-change', 'min-jerk')
 # A moving start posture and the inverse kinematics of its hand position agree to this, rad.
@@ -257,3 +257,42 @@ def plan(problem: MovementProblem, model: str = 'min-torque-change', *,
             return plan_min_jerk_superposed(problem, ongoing, ongoing_time, **options)
         return plan_min_jerk(problem, **options)
     raise ValueError(f'model must be one of {MODELS}, got {model!r}')
+
+
+def state_at(result, t: float) -> np.ndarray:
+    """
+    Return the arm state X = (q, qd, z) a plan prescribes at time ``t`` on its clock.
+
+    The state to replan from when the plan is handed over at ``t`` (the arm is assumed to
+    follow the plan). Torque-change plans interpolate their solver nodes (septic Hermite,
+    as their samples); minimum-jerk plans map their hand trajectory (spline or
+    superposition) by inverse kinematics and dynamics at ``t``. Before 0 the start state,
+    after the plan's end the final state at rest.
+
+    Parameters
+    ----------
+    result : TorqueChangeResult or MinJerkPlan
+        A plan of :func:`plan`.
+    t : float
+        Time since the plan's first sample, s.
+
+    Returns
+    -------
+    ndarray, shape (3n,)
+        rad, rad/s, N m.
+
+    """
+    t = float(np.clip(t, result.t[0], result.t[-1]))
+    problem = result.problem
+    if result.model == 'min-torque-change':
+        smp = result.nodes.sample(np.array([t]))
+        return np.concatenate([smp['q'][0], smp['qd'][0], smp['z'][0]])
+    arm = problem.arm
+    q = arm.inverse_kinematics(result.spline(t), elbow=problem.elbow)
+    # Keep theta_1 on the plan's turn (its samples are unwrapped from its start).
+    k = int(np.clip(np.searchsorted(result.t, t), 0, result.t.size - 1))
+    q[0] += 2.0 * np.pi * np.round((result.joint_positions[k, 0] - q[0]) / (2.0 * np.pi))
+    jac = arm.jacobian(q)
+    qd = np.linalg.solve(jac, result.spline(t, 1))
+    qdd = np.linalg.solve(jac, result.spline(t, 2) - arm.jacobian_dot(q, qd) @ qd)
+    return np.concatenate([q, qd, arm.inverse_dynamics(q, qd, qdd, t)])
