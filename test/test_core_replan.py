@@ -1,6 +1,6 @@
 # Copyright 2026 mtc_planner developers
 # SPDX-License-Identifier: Apache-2.0
-"""Planning from a moving state: Bellman's principle, minimum jerk from a moving hand, superposition."""
+"""Planning from a moving state: Bellman, minimum jerk from a moving hand, superposition."""
 
 import numpy as np
 import pytest
@@ -34,7 +34,7 @@ def _state(res, k):
 
 @pytest.fixture(scope='module')
 def optimal():
-    """The minimum torque-change solution of every Bellman movement (default solver)."""
+    """Return the minimum torque-change solution of every Bellman movement (default solver)."""
     return {name: plan_min_torque_change(_problem(name)) for name in BELLMAN_MOVEMENTS}
 
 
@@ -104,7 +104,7 @@ def test_continuation_members_keep_the_start_state():
 
 # ============================================================== Bellman's principle
 def _check_remainder(full, part, k):
-    """The replanned part reproduces ``full`` from sample k: 0.01 mm, 1e-4 C_T."""
+    """Check that the replanned part reproduces ``full`` from sample k: 0.01 mm, 1e-4 C_T."""
     assert part.success, part.message
     assert part.t.size == full.t.size - k
     path = np.max(np.linalg.norm(part.hand - full.hand[k:], axis=1))

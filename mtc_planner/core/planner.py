@@ -200,8 +200,8 @@ def plan_min_jerk_superposed(problem: MovementProblem, ongoing, switch_time: flo
     trajectory = superpose(ongoing.spline, switch_time, problem.hand_goal, problem.duration)
     hand = trajectory.sample(problem.dt)
     mismatch = float(np.linalg.norm(hand['position'][0] - problem.hand_start))
-    res = {'success': True, 'method': 'superposition', 'cost': jerk_cost(hand['t'],
-                                                                           jerk=hand['jerk']),
+    cost = jerk_cost(hand['t'], jerk=hand['jerk'])
+    res = {'success': True, 'method': 'superposition', 'cost': cost,
            'via_times': trajectory.via_times, 'nit': 0, 'nfev': 0,
            'message': f'Flash & Henis superposition at t_s = {float(switch_time):.6g} s'}
     return _min_jerk_plan(problem, res, hand, trajectory, t0, 'the superposed hand path',

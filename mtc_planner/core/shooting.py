@@ -4,7 +4,8 @@
 The Newton-like shooting scheme of Uno, Kawato & Suzuki (1989), section 5, as published.
 
 Guess the initial costate alpha = psi(t_0) (eq. 5.8), integrate the state and the costate
-forward from X(t_0) = X_0 (eq. 5.6; X_0 may be a moving state), and measure the residual E = X_f - X(t_f) (eq. 5.7).
+forward from X(t_0) = X_0 (eq. 5.6; X_0 may be a moving state), and measure the residual
+E = X_f - X(t_f) (eq. 5.7).
 The matrix S(alpha, eps) of eq. 5.10 is built column by column from E(alpha + eps e_j) for
 j = 1..3n, and alpha is updated by the slowed-down Newton step (eq. 5.11 with the slowdown
 factor of Fig. 9)::
