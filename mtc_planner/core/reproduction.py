@@ -1676,6 +1676,6 @@ FIGURES = {
     'fh_vmax': ('Flash & Hogan V_max = 1.875 A/t', _fh_vmax),
     'fh_fig11': ('Flash & Hogan Fig. 11', _fh_fig11),
     'sweep': ('Open question: one or two speed peaks', _sweep),
-    'double_step': ('Double step: the target jumps mid-movement', _double_step),
+    'double_step': ('Double step (target jump)', _double_step),
 }
 """Figure key to (progress label, computing function), in README order."""
