@@ -415,3 +415,32 @@ def test_state_at_matches_the_samples_of_both_models():
     sup = plan(second, model='min-jerk', min_jerk_takeover='superpose', ongoing=first,
                ongoing_time=first.t[50])
     np.testing.assert_allclose(state_at(sup, sup.t[321]), _state(sup, 321), atol=1e-9)
+
+
+def test_goal_stream_sweep_every_take_over_converges():
+    """Seeded random double steps on the target set: every take-over plans and is continuous."""
+    from mtc_planner.core.planner import state_at
+
+    rng = np.random.default_rng(14)
+    names = [f'T{i}' for i in range(1, 7)]
+    arm = Arm()
+    for _ in range(30):
+        a, b, c = rng.choice(names, 3, replace=False)
+        first_duration = rng.uniform(0.4, 0.9)
+        switch = rng.uniform(0.02, 0.9 * first_duration)
+        start = MovementProblem(arm=arm, duration=first_duration, start=TARGETS[a],
+                                goal=TARGETS[b])
+        for model in ('min-torque-change', 'min-jerk'):
+            first = plan(start, model=model)
+            state = state_at(first, switch)
+            problem = MovementProblem.from_state(arm, state, duration=rng.uniform(0.25, 0.8),
+                                                 goal=TARGETS[c])
+            takeovers = ['replan'] + (['superpose'] if model == 'min-jerk' else [])
+            for takeover in takeovers:
+                res = plan(problem, model=model, min_jerk_takeover=takeover, ongoing=first,
+                           ongoing_time=switch)
+                assert res.success, (a, b, c, model, res.message)
+                np.testing.assert_allclose(np.r_[res.joint_positions[0],
+                                                 res.joint_velocities[0], res.torques[0]],
+                                           state, rtol=0, atol=1e-8)
+                np.testing.assert_allclose(res.hand[-1], TARGETS[c], atol=1e-9)
