@@ -84,3 +84,12 @@ def test_mtc_request_sends_the_start_state():
                                           '0.3', '--duration', '0.45'])
     with pytest.raises(Exception, match='--start-state'):
         cli.request_from_args(args, 'r')
+
+
+def test_a_node_predicted_start_state_takes_precedence():
+    state = np.array([0.2, 1.4, -0.5, 0.7, 0.1, 0.3])
+    p = convert.plan_spec_from_request(_request(), DEFAULTS, start_joints=[0.0, 1.0],
+                                       start_state=state).problem
+    np.testing.assert_array_equal(p.x0, state)
+    with pytest.raises(convert.RequestError, match='6 finite values'):
+        convert.plan_spec_from_request(_request(), DEFAULTS, start_state=state[:5])

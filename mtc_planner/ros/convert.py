@@ -273,7 +273,7 @@ def _start_state(msg, n):
             _joint_array('start_state.effort', state.effort, n))
 
 
-def plan_spec_from_request(msg, defaults, start_joints=None):
+def plan_spec_from_request(msg, defaults, start_joints=None, start_state=None):
     """
     Check a PlanRequest and build the movement problem it asks for.
 
@@ -289,6 +289,10 @@ def plan_spec_from_request(msg, defaults, start_joints=None):
         takes precedence over ``start_state``. Otherwise a request whose
         ``start_state.position`` is not empty starts from that moving state (velocity empty:
         zero; effort empty: the holding torque; elbow empty: the posture's branch).
+    start_state : array_like, shape (3n,), optional
+        Start from this arm state (q rad, qd rad/s, z N m), e.g. the state a node predicts
+        at a hand-over time; it takes precedence over ``start_joints`` and over the
+        request's ``start`` and ``start_state``.
 
     Returns
     -------
@@ -334,7 +338,8 @@ def plan_spec_from_request(msg, defaults, start_joints=None):
                        f'{duration} s (at most {defaults.max_samples})')
     goal = _plane('goal', msg.goal)
     state = getattr(msg, 'start_state', None)
-    from_state = start_joints is None and state is not None and len(state.position) > 0
+    from_state = start_state is not None or (
+        start_joints is None and state is not None and len(state.position) > 0)
     start = None if start_joints is not None or from_state else _plane('start', msg.start)
     via = [_plane(f'via_points[{k}]', p) for k, p in enumerate(msg.via_points)]
     stiffness = _finite_number('spring_stiffness', msg.spring_stiffness)
@@ -354,7 +359,16 @@ def plan_spec_from_request(msg, defaults, start_joints=None):
     if payload > MAX_PAYLOAD:
         raise _invalid(f'payload_mass must be at most {MAX_PAYLOAD:g} kg, got {payload} kg')
     params = _arm_params(msg.arm, defaults.params)
-    moving = None if start_joints is not None else _start_state(msg, params.n)
+    if start_state is not None:
+        given = np.asarray(start_state, dtype=float).ravel()
+        n = params.n
+        if given.shape != (3 * n,) or not np.all(np.isfinite(given)):
+            raise _invalid(f'the start state must be {3 * n} finite values (q, qd, z), got '
+                           f'{given.tolist()}')
+        moving = (given[:n], given[n:2 * n], given[2 * n:])
+        start_joints = None
+    else:
+        moving = None if start_joints is not None else _start_state(msg, params.n)
     if moving is not None:
         elbow = msg.elbow or posture_elbow(moving[0])
     arm = Arm(params, gravity=gravity, payload_mass=payload,
