@@ -35,6 +35,12 @@ setup(
     ],
     install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'mcap', 'mcap-ros2-support'],
     extras_require={
+        # ROS 2 Jazzy from PyPI, by the meta-packages' names (`pip install .[ros]`, what
+        # requirements.txt pins). An extra, not install_requires: on a ROS install rclpy and
+        # the messages come from the distribution (package.xml, rosdep), where no pip
+        # distribution of these names exists, and a hard requirement would make setuptools'
+        # console scripts refuse to start.
+        'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces'],
         'test': ['pytest', 'hypothesis'],
         'plot': ['matplotlib'],
         'fast': ['numba'],

@@ -119,3 +119,21 @@ def test_every_console_script_is_on_the_venv_path(setup_kwargs):
                for spec in setup_kwargs['entry_points']['console_scripts']
                if not (bindir / spec.split('=')[0].strip()).is_file()]
     assert not missing, f'not in {bindir}: {missing}'
+
+
+def test_ros_comes_by_the_design_cards_meta_packages(setup_kwargs):
+    """requirements.txt and setup.py name ros-jazzy-*, whose pins are the Jazzy wheels."""
+    pins = {}
+    for line in (ROOT / 'requirements.txt').read_text().splitlines():
+        line = line.split('#')[0].strip()
+        if '==' in line:
+            name, version = line.split('==')
+            pins[name.split('[')[0].lower()] = version
+    assert pins['ros-jazzy-rclpy'] == pins['ros-rclpy'] == '7.1.6'
+    assert pins['ros-jazzy-common-interfaces'] == pins['ros-common-interfaces'] == '5.3.6'
+    assert {r.split('[')[0] for r in setup_kwargs['extras_require']['ros']} == {
+        'ros-jazzy-rclpy', 'ros-jazzy-common-interfaces'}
+    # The installed meta-packages require exactly the pinned wheels (no Kilted mixed in).
+    assert 'ros-rclpy==7.1.6' in metadata.requires('ros-jazzy-rclpy')
+    assert 'ros-common-interfaces==5.3.6' in metadata.requires('ros-jazzy-common-interfaces')
+    assert metadata.version('ros-rclpy') == '7.1.6'
