@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from mtc_planner.core import hamiltonian
+from mtc_planner.core.free_posture import terminal_residual
 
 __all__ = ['AVAILABLE', 'nodes_compiled', 'solve_compiled']
 
@@ -130,9 +131,11 @@ if AVAILABLE:
     def _evaluate(w, jac_wanted, n, P, K, seg_phase, seg_steps, seg_first, phase_steps,
                   via_node, x0, xf, via, duration, scale, via_scale, length, ta, tb, prm,
                   has_force, fd_step, starts, y_end, sens, sens_h, defects, terminal,
-                  via_rows, jump_hess, out):
+                  via_rows, jump_hess, out, free, goal, term_scale, term_jac):
         # Integrate the segments (with sensitivities if jac_wanted) and form the residuals.
         # out[0] = merit, out[1] = largest scaled residual, out[2] += rhs evaluations.
+        # With a free final posture (free) the terminal conditions are those of
+        # free_posture.terminal_residual at the hand goal, their Jacobian in term_jac.
         m = 6 * n
         nn = m + 1
         bounds = np.empty(P + 2)
@@ -228,8 +231,13 @@ if AVAILABLE:
                 defects[k - 1, 3 * n + i] += jt_nu[i]
                 for j in range(n):
                     jump_hess[v, i, j] = hess[i, j]
-        for i in range(3 * n):
-            terminal[i] = y_end[K - 1, i] - xf[i]
+        if free:
+            base = 3 * n + m * (K - 1) + 3 * P
+            terminal_residual(y_end[K - 1], w[base:base + 2], goal, n, prm, has_force,
+                              jac_wanted, terminal, term_jac)
+        else:
+            for i in range(3 * n):
+                terminal[i] = y_end[K - 1, i] - xf[i]
         for v in range(P):
             k = via_node[v]
             _kinematics(starts[k, 0:n], length, n, pos, jac)
@@ -250,8 +258,8 @@ if AVAILABLE:
                 x = defects[k, i] / scale[i]
                 merit += x * x
                 biggest = max(biggest, abs(x))
-        for i in range(3 * n):
-            x = terminal[i] / scale[i]
+        for i in range(terminal.size):
+            x = terminal[i] / term_scale[i]
             merit += x * x
             biggest = max(biggest, abs(x))
         for v in range(P):
@@ -268,11 +276,16 @@ if AVAILABLE:
 
     @_njit
     def _newton_step(w, n, P, K, seg_phase, phase_steps, via_node, length, starts, y_end,
-                     sens, sens_h, jump_hess, defects, terminal, via_rows, step):
-        # Condensed Newton step from the Jacobian (starts, y_end, sens, sens_h, jump_hess at
-        # w) and the residuals (defects, terminal, via_rows, possibly of a trial point).
+                     sens, sens_h, jump_hess, defects, terminal, via_rows, step, free,
+                     term_jac):
+        # Condensed Newton step from the Jacobian (starts, y_end, sens, sens_h, jump_hess,
+        # term_jac at w) and the residuals (defects, terminal, via_rows, possibly of a trial
+        # point). Unknowns dz = (dpsi0, (dnu_v, dt_v) per via point, dmu if free); rows: the
+        # terminal conditions, then three per via point.
         m = 6 * n
-        nz = 3 * n + 3 * P
+        nfree = 2 if free else 0
+        nz = 3 * n + 3 * P + nfree
+        nt = 3 * n + nfree
         dh = np.zeros((P + 1, nz))
         for v in range(P):
             col = 3 * n + 3 * v + 2
@@ -332,10 +345,23 @@ if AVAILABLE:
                 bmaps[k + 1, a] = b_end[a] + defects[k, a]
         mat = np.zeros((nz, nz))
         rhs = np.zeros(nz)
-        for i in range(3 * n):
-            for c in range(nz):
-                mat[i, c] = a_end[i, c]
-            rhs[i] = -(terminal[i] + b_end[i])
+        if free:
+            for i in range(nt):
+                acc = terminal[i]
+                for j in range(m):
+                    d = term_jac[i, j]
+                    if d != 0.0:
+                        acc += d * b_end[j]
+                        for c in range(nz):
+                            mat[i, c] += d * a_end[j, c]
+                for c in range(nfree):
+                    mat[i, 3 * n + 3 * P + c] += term_jac[i, m + c]
+                rhs[i] = -acc
+        else:
+            for i in range(3 * n):
+                for c in range(nz):
+                    mat[i, c] = a_end[i, c]
+                rhs[i] = -(terminal[i] + b_end[i])
         jt_nu = np.empty(n)
         hess = np.empty((n, n))
         for v in range(P):
@@ -345,7 +371,7 @@ if AVAILABLE:
             nu = w[3 * n + m * (K - 1) + 3 * v:3 * n + m * (K - 1) + 3 * v + 2]
             _kinematics(q, length, n, pos, jac)
             _jt_nu_hessian(q, nu, length, n, jt_nu, hess)
-            row = 3 * n + 3 * v
+            row = nt + 3 * v
             hqd = np.zeros(n)
             for i in range(n):
                 for j in range(n):
@@ -391,6 +417,8 @@ if AVAILABLE:
         for v in range(P):
             for i in range(3):
                 step[3 * n + m * (K - 1) + 3 * v + i] = zsol[3 * n + 3 * v + i]
+        for c in range(nfree):
+            step[3 * n + m * (K - 1) + 3 * P + c] = zsol[3 * n + 3 * P + c]
         return True
 
     @_njit
@@ -405,7 +433,7 @@ if AVAILABLE:
     def _solve_nb(w, n, P, K, seg_phase, seg_steps, seg_first, phase_steps, via_node, x0, xf,
                   via, duration, scale, via_scale, uscale, length, ta, tb, prm, has_force,
                   fd_step, tol, maxiter, min_damping, max_shrink, theta_reuse, history,
-                  y_end_out):
+                  y_end_out, free, goal, term_scale):
         # Returns (status, nit, nrhs); w is updated in place, history[i] = (residual, lam).
         # Workspaces: j_* the point where the Jacobian in use was evaluated (w_j), r_* the
         # residuals at the current iterate w, t_* a trial point.
@@ -419,12 +447,15 @@ if AVAILABLE:
         j_sens = np.zeros((K, m, m))
         j_sens_h = np.zeros((K, m))
         j_def = np.zeros((kd, m))
-        j_term = np.zeros(3 * n)
+        nt = term_scale.size
+        j_term = np.zeros(nt)
+        j_tjac = np.zeros((nt, m + 2))
+        t_tjac = np.zeros((nt, m + 2))
         j_via = np.zeros((pv, 3))
         j_hess = np.zeros((pv, n, n))
         w_j = w.copy()
         r_def = np.zeros((kd, m))
-        r_term = np.zeros(3 * n)
+        r_term = np.zeros(nt)
         r_via = np.zeros((pv, 3))
         r_end = np.empty((K, nn))
         t_starts = np.empty((K, nn))
@@ -432,7 +463,7 @@ if AVAILABLE:
         t_sens = np.zeros((K, m, m))
         t_sens_h = np.zeros((K, m))
         t_def = np.zeros((kd, m))
-        t_term = np.zeros(3 * n)
+        t_term = np.zeros(nt)
         t_via = np.zeros((pv, 3))
         t_hess = np.zeros((pv, n, n))
         cur = np.zeros(3)
@@ -443,7 +474,8 @@ if AVAILABLE:
         trial = np.zeros(size)
         _evaluate(w, True, n, P, K, seg_phase, seg_steps, seg_first, phase_steps, via_node, x0,
                   xf, via, duration, scale, via_scale, length, ta, tb, prm, has_force, fd_step,
-                  j_starts, j_end, j_sens, j_sens_h, j_def, j_term, j_via, j_hess, cur)
+                  j_starts, j_end, j_sens, j_sens_h, j_def, j_term, j_via, j_hess, cur,
+                  free, goal, term_scale, j_tjac)
         r_def[:, :] = j_def
         r_term[:] = j_term
         r_via[:, :] = j_via
@@ -456,7 +488,8 @@ if AVAILABLE:
         if not np.isfinite(cur[0]):
             status = 4
         elif not _newton_step(w, n, P, K, seg_phase, phase_steps, via_node, length, j_starts,
-                              j_end, j_sens, j_sens_h, j_hess, j_def, j_term, j_via, step):
+                              j_end, j_sens, j_sens_h, j_hess, j_def, j_term, j_via, step,
+                              free, j_tjac):
             status = 3
         lam = 1.0
         theta = np.inf
@@ -487,11 +520,12 @@ if AVAILABLE:
                 _evaluate(trial, with_jac, n, P, K, seg_phase, seg_steps, seg_first,
                           phase_steps, via_node, x0, xf, via, duration, scale, via_scale,
                           length, ta, tb, prm, has_force, fd_step, t_starts, t_end, t_sens,
-                          t_sens_h, t_def, t_term, t_via, t_hess, tri)
+                          t_sens_h, t_def, t_term, t_via, t_hess, tri, free, goal,
+                          term_scale, t_tjac)
                 nrhs += tri[2]
                 ok = np.isfinite(tri[0]) and _newton_step(
                     w_j, n, P, K, seg_phase, phase_steps, via_node, length, j_starts, j_end,
-                    j_sens, j_sens_h, j_hess, t_def, t_term, t_via, simple)
+                    j_sens, j_sens_h, j_hess, t_def, t_term, t_via, simple, free, j_tjac)
                 if ok:
                     theta = _rms(simple, uscale) / norm_step
                     for i in range(size):
@@ -519,7 +553,7 @@ if AVAILABLE:
                 _evaluate(w, True, n, P, K, seg_phase, seg_steps, seg_first, phase_steps,
                           via_node, x0, xf, via, duration, scale, via_scale, length, ta, tb,
                           prm, has_force, fd_step, j_starts, j_end, j_sens, j_sens_h, j_def,
-                          j_term, j_via, j_hess, cur)
+                          j_term, j_via, j_hess, cur, free, goal, term_scale, j_tjac)
                 nrhs += cur[2]
                 w_j[:] = w
                 r_def[:, :] = j_def
@@ -530,7 +564,7 @@ if AVAILABLE:
                 lam = 1.0
                 if not _newton_step(w, n, P, K, seg_phase, phase_steps, via_node, length,
                                     j_starts, j_end, j_sens, j_sens_h, j_hess, j_def, j_term,
-                                    j_via, step):
+                                    j_via, step, free, j_tjac):
                     status = 3
                     break
                 continue
@@ -562,17 +596,18 @@ if AVAILABLE:
                 j_term[:] = t_term
                 j_via[:, :] = t_via
                 j_hess[:, :, :] = t_hess
+                j_tjac[:, :] = t_tjac
             else:
                 cur[2] = 0.0
                 _evaluate(w, True, n, P, K, seg_phase, seg_steps, seg_first, phase_steps,
                           via_node, x0, xf, via, duration, scale, via_scale, length, ta, tb,
                           prm, has_force, fd_step, j_starts, j_end, j_sens, j_sens_h, j_def,
-                          j_term, j_via, j_hess, cur)
+                          j_term, j_via, j_hess, cur, free, goal, term_scale, j_tjac)
                 nrhs += cur[2]
             w_j[:] = w
             if not _newton_step(w, n, P, K, seg_phase, phase_steps, via_node, length,
                                 j_starts, j_end, j_sens, j_sens_h, j_hess, j_def, j_term,
-                                j_via, work):
+                                j_via, work, free, j_tjac):
                 status = 3
                 break
             # Deuflhard's prediction of the next damping factor.
@@ -691,5 +726,5 @@ def solve_compiled(solver, w):
         solver.scale, solver.via_scale, solver.unknown_scale, model.length, solver.tableau.a,
         solver.tableau.b, model.packed, model.has_force, solver.fd_step, solver.tol,
         solver.maxiter, solver.min_damping, solver.max_shrink, solver.theta_reuse, history,
-        y_end)
+        y_end, bool(prob.free_goal), solver._hand_goal, solver.terminal_scale)
     return int(status), int(nit), int(nrhs), history[:nit + 1].copy(), y_end

@@ -64,6 +64,7 @@ import warnings
 import numpy as np
 import scipy.linalg.lapack
 
+from mtc_planner.core.free_posture import terminal_residual
 from mtc_planner.core.hamiltonian import idx, Kernels, make_kernels, state_size
 from mtc_planner.core.initial_guess import (costate_on_mesh, reference_trajectory,
                                             REFERENCES, via_jump_multiplier)
@@ -87,6 +88,8 @@ _RATE_FD_STEP = 1e-6
 # Contraction ||simplified correction|| / ||step|| below which the Jacobian is kept for the
 # next step (a simplified Newton step costs one evaluation without sensitivities).
 _THETA_REUSE = 0.1
+# Placeholder of the terminal Jacobian when only the residuals are wanted.
+_NO_JAC = np.empty((0, 0))
 # Smallest damping factor of the Newton step before the solver gives up.
 _MIN_DAMPING = 1e-4
 # A phase may shrink by at most this factor per Newton step (keeps via times ordered).
@@ -108,6 +111,9 @@ class Layout:
         Integration steps per phase.
     seg_phase, seg_steps, seg_first : ndarray of int, shape (K,)
         Phase, number of steps and index of the first step (within its phase) of each segment.
+    n_free : int
+        Terminal multipliers mu of a free final posture (2), else 0
+        (:mod:`~mtc_planner.core.free_posture`).
 
     """
 
@@ -117,14 +123,16 @@ class Layout:
     seg_phase: np.ndarray
     seg_steps: np.ndarray
     seg_first: np.ndarray
+    n_free: int = 0
 
     @classmethod
-    def build(cls, n: int, phase_steps, steps_per_segment: int) -> 'Layout':
+    def build(cls, n: int, phase_steps, steps_per_segment: int, free: bool = False) -> 'Layout':
         """Split each phase into segments of at most ``steps_per_segment`` steps."""
-        return _layout(int(n), tuple(int(m) for m in phase_steps), int(steps_per_segment))
+        return _layout(int(n), tuple(int(m) for m in phase_steps), int(steps_per_segment),
+                       bool(free))
 
     @classmethod
-    def _build(cls, n: int, phase_steps, steps_per_segment: int) -> 'Layout':
+    def _build(cls, n: int, phase_steps, steps_per_segment: int, free: bool) -> 'Layout':
         phase, steps, first = [], [], []
         for p, m in enumerate(phase_steps):
             start = 0
@@ -137,7 +145,7 @@ class Layout:
         # int64: the compiled solver takes these arrays as they are.
         return cls(n, len(phase_steps) - 1, np.asarray(phase_steps, dtype=np.int64),
                    np.array(phase, dtype=np.int64), np.array(steps, dtype=np.int64),
-                   np.array(first, dtype=np.int64))
+                   np.array(first, dtype=np.int64), 2 if free else 0)
 
     @property
     def segments(self) -> int:
@@ -187,10 +195,20 @@ class Layout:
         """Index of the passage time t_v."""
         return 3 * self.n + 6 * self.n * (self.segments - 1) + 3 * v + 2
 
+    def mu(self) -> slice:
+        """Slice of the terminal multiplier mu of a free final posture (empty if fixed)."""
+        start = 3 * self.n + 6 * self.n * (self.segments - 1) + 3 * self.n_via
+        return slice(start, start + self.n_free)
+
+    @property
+    def terminal_rows(self) -> int:
+        """Return the number of terminal conditions (3n, or 3n + 2 with a free posture)."""
+        return 3 * self.n + self.n_free
+
     @property
     def size(self) -> int:
         """Return the length of the unknown vector."""
-        return 3 * self.n + 6 * self.n * (self.segments - 1) + 3 * self.n_via
+        return 3 * self.n + 6 * self.n * (self.segments - 1) + 3 * self.n_via + self.n_free
 
     def via_node(self, v: int) -> int:
         """Index of the segment that starts at via point v."""
@@ -198,9 +216,9 @@ class Layout:
 
 
 @functools.lru_cache(maxsize=256)
-def _layout(n: int, phase_steps: tuple, steps_per_segment: int) -> Layout:
+def _layout(n: int, phase_steps: tuple, steps_per_segment: int, free: bool) -> Layout:
     # Layouts are immutable and few (they depend on small integers only): built once each.
-    return Layout._build(n, phase_steps, steps_per_segment)
+    return Layout._build(n, phase_steps, steps_per_segment, free)
 
 
 @functools.lru_cache(maxsize=256)
@@ -340,6 +358,10 @@ class MultipleShooting:
             raise ValueError(f'reference must be one of {REFERENCES}, got {reference!r}')
         self.problem = problem
         self.kernels: Kernels = make_kernels(problem.arm, backend)
+        if problem.free_goal and not self.kernels.model.linear:
+            raise ValueError('goal: a free final posture supports gravity and a Spring hand '
+                             f'force only, not {type(self.kernels.model.force).__name__}')
+        self._hand_goal = np.ascontiguousarray(problem.hand_goal, dtype=float)
         default_integrator, default_step = _DEFAULT_MESH[self.kernels.backend]
         self.tableau = TABLEAUS[default_integrator if integrator is None else integrator]
         self.tol = float(tol)
@@ -366,7 +388,7 @@ class MultipleShooting:
         edges = bounds.tolist()
         phase_steps = [max(self.min_steps, math.ceil((b - a) / step - 1e-9))
                        for a, b in zip(edges[:-1], edges[1:])]
-        lay = Layout.build(n, phase_steps, self.steps_per_segment)
+        lay = Layout.build(n, phase_steps, self.steps_per_segment, prob.free_goal)
         self.layout, self.reference = lay, ref
         guess, first_row = costate_on_mesh(prob, ref, self.kernels, bounds, lay.phase_steps)
         # Variable-group scales from the guess over the whole movement (joint angles: 1 rad).
@@ -379,9 +401,15 @@ class MultipleShooting:
         self.scale = np.repeat(np.maximum(group, 1e-12), n)
         length = float(np.max(prob.arm.effective_params.length))
         self.via_scale = np.array([length, length, self.scale[n] * self.scale[3 * n]])
+        # Terminal conditions: X(t_f) - X_f in the state's scales, or the free posture's hand,
+        # rest, holding torque (3n + 2) and transversality (in psi_theta's scale).
+        self.terminal_scale = (self.scale[:3 * n].copy() if not prob.free_goal else
+                               np.concatenate([[length, length], self.scale[n:4 * n]]))
         w = np.empty(lay.size)
         if self.initial is not None:
-            return self._initial_unknowns(w, bounds)
+            w = self._initial_unknowns(w, bounds)
+            self._initial_mu(w, self.initial.nodes.y[-1])
+            return w
         w[lay.psi0()] = guess[0, idx.psi(n)]
         if lay.segments > 1:
             rows = first_row[lay.seg_phase[1:]] + lay.seg_first[1:]
@@ -393,7 +421,22 @@ class MultipleShooting:
             jump = right[idx.psi_theta(n)] - left[idx.psi_theta(n)]
             w[lay.nu(v)] = via_jump_multiplier(prob.arm, right[idx.theta(n)], jump)
             w[lay.via_time(v)] = ref.via_times[v]
+        self._initial_mu(w, guess[-1])
         return w
+
+    def _initial_mu(self, w, y_final):
+        """Set mu to the least-squares fit of the transversality condition at ``y_final``."""
+        lay, n = self.layout, self.problem.n
+        if not lay.n_free:
+            return
+        res = np.empty(lay.terminal_rows)
+        mu = np.zeros(2)
+        jac = np.empty((lay.terminal_rows, 6 * n + 2))
+        model = self.kernels.model
+        terminal_residual(np.ascontiguousarray(y_final, dtype=float), mu, self._hand_goal, n,
+                          model.packed, model.has_force, True, res, jac)
+        # res[-n:] = t - J^T mu at mu = 0; jac[-n:, 6n:] = -J^T.
+        w[lay.mu()] = np.linalg.lstsq(-jac[-n:, 6 * n:], -res[-n:], rcond=None)[0]
 
     def _initial_unknowns(self, w, bounds):
         """Fill ``w`` from :attr:`initial` sampled at the segment starts (no via points)."""
@@ -471,6 +514,13 @@ class MultipleShooting:
                 / eps[:, :, None]).transpose(0, 2, 1)
         ev = self._residuals(w, starts, y_end)
         ev['sens'] = sens
+        if lay.n_free and np.isfinite(ev['merit']):
+            # The terminal conditions' derivatives in (Y(t_f), mu).
+            term_jac = np.empty((lay.terminal_rows, m + 2))
+            model = self.kernels.model
+            terminal_residual(y_end[K - 1], w[lay.mu()], self._hand_goal, n, model.packed,
+                              model.has_force, True, np.empty(lay.terminal_rows), term_jac)
+            ev['term_jac'] = term_jac
         if with_h:
             ev['sens_h'] = (y_end_all[:, -1, :m] - y_end[:, :m]) / eps_h[:, None]
         return ev
@@ -495,9 +545,15 @@ class MultipleShooting:
             hand, jac = _hand_and_jacobian(length, q)
             via_rows[v, :2] = hand - self.problem.via[v]
             via_rows[v, 2] = nu @ (jac @ qd)
-        terminal = y_end[K - 1, idx.x(n)] - self.problem.xf
+        if lay.n_free:
+            terminal = np.empty(lay.terminal_rows)
+            model = self.kernels.model
+            terminal_residual(y_end[K - 1], w[lay.mu()], self._hand_goal, n, model.packed,
+                              model.has_force, False, terminal, _NO_JAC)
+        else:
+            terminal = y_end[K - 1, idx.x(n)] - self.problem.xf
         scaled = np.concatenate([(defects / self.scale).ravel(),
-                                 terminal / self.scale[:3 * n],
+                                 terminal / self.terminal_scale,
                                  (via_rows / self.via_scale).ravel()])
         finite = bool(np.isfinite(scaled).all())
         return {'starts': starts, 'y_end': y_end, 'defects': defects, 'terminal': terminal,
@@ -522,7 +578,8 @@ class MultipleShooting:
         cond = ev['condensed']
         lay, n = self.layout, self.problem.n
         K, P = lay.segments, lay.n_via
-        nz = 3 * n + 3 * P
+        nz = 3 * n + 3 * P + lay.n_free
+        nt = lay.terminal_rows
         a_nodes = cond['a_nodes']
         # The residual part b_k of the node corrections dY_k = A_k dz + b_k:
         # b_0 = 0, b_k+1 = G_k b_k + d_k with d_k the defects.
@@ -532,10 +589,13 @@ class MultipleShooting:
             K, 6 * n)
         b_end = b_nodes[K]
         rhs = np.empty(nz)
-        rhs[:3 * n] = -(res['terminal'] + b_end[idx.x(n)])
+        if lay.n_free:
+            rhs[:nt] = -(res['terminal'] + ev['term_jac'][:, :6 * n] @ b_end[:6 * n])
+        else:
+            rhs[:nt] = -(res['terminal'] + b_end[idx.x(n)])
         ti, td = idx.theta(n), idx.theta_dot(n)
         for v, (k, jac, hess_qd, jt_nu) in enumerate(cond['via']):
-            row = 3 * n + 3 * v
+            row = nt + 3 * v
             rhs[row:row + 2] = -(res['via_rows'][v, :2] + jac @ b_nodes[k, ti])
             rhs[row + 2] = -(res['via_rows'][v, 2] + hess_qd @ b_nodes[k, ti]
                              + jt_nu @ b_nodes[k, td])
@@ -551,6 +611,7 @@ class MultipleShooting:
         for v in range(P):
             step[lay.nu(v)] = zsol[3 * n + 3 * v:3 * n + 3 * v + 2]
             step[lay.via_time(v)] = zsol[3 * n + 3 * v + 2]
+        step[lay.mu()] = zsol[3 * n + 3 * P:]
         return step
 
     def _condense(self, w, ev):
@@ -565,7 +626,7 @@ class MultipleShooting:
         lay, n = self.layout, self.problem.n
         m = 6 * n
         K, P = lay.segments, lay.n_via
-        nz = 3 * n + 3 * P
+        nz = 3 * n + 3 * P + lay.n_free
         # Condensing: the node corrections are affine in dz = (dpsi0, dnu_v, dt_v),
         # dY_k = A_k dz + b_k, with dY_0 = (0, dpsi0) and
         # dY_k+1 = (I + E_k)(S_k dY_k + s_k dh) + J^T dnu + d_k,
@@ -598,7 +659,13 @@ class MultipleShooting:
         a_nodes[0, idx.psi(n), :3 * n] = np.eye(3 * n)
         extra[0] += gain[0] @ a_nodes[0]
         a_nodes[1:] = _forward_substitution(band, extra.reshape(K * m, nz)).reshape(K, m, nz)
-        rows = [a_nodes[K, idx.x(n)]]
+        if lay.n_free:
+            # mu enters the terminal conditions only: its columns of A_K are zero.
+            term = ev['term_jac'][:, :m] @ a_nodes[K]
+            term[:, 3 * n + 3 * P:] += ev['term_jac'][:, m:]
+            rows = [term]
+        else:
+            rows = [a_nodes[K, idx.x(n)]]
         via = []
         for v, k in enumerate(_via_nodes(self.layout)):
             a_k = a_nodes[k]
@@ -753,6 +820,7 @@ class MultipleShooting:
         for v in range(lay.n_via):
             scale[lay.nu(v)] = self.scale[3 * n] / length
             scale[lay.via_time(v)] = self.problem.duration
+        scale[lay.mu()] = self.scale[3 * n] / length
         return scale
 
     def _nodes(self, w, ev) -> NodeTrajectory:

@@ -60,8 +60,10 @@ class MovementProblem:
     """
     A movement from rest to rest, optionally through via points.
 
-    Give each end either as a hand position (two-link arms, solved by inverse kinematics with
-    the ``elbow`` branch) or as joint angles.
+    Give each end either as a hand position or as joint angles. On a two-link arm a hand
+    position is solved by inverse kinematics with the ``elbow`` branch; on a redundant arm
+    (n > 2) the start must be joint angles and a hand goal leaves the final posture free
+    (:attr:`free_goal`).
 
     Parameters
     ----------
@@ -70,7 +72,8 @@ class MovementProblem:
     duration : float
         Movement time t_f, s (> 0).
     start, goal : array_like, shape (2,), optional
-        Hand positions at t = 0 and t = t_f, m (shoulder at the origin).
+        Hand positions at t = 0 and t = t_f, m (shoulder at the origin); ``start`` for
+        two-link arms only.
     start_joints, goal_joints : array_like, shape (n,), optional
         Joint angles at the ends, rad (instead of ``start`` / ``goal``).
     via : array_like, shape (m, 2) or (2,), optional
@@ -121,11 +124,17 @@ class MovementProblem:
                                  f'{end}_joints (rad)')
             if hand is not None:
                 hand = _finite(end, hand, (2,))
-                if n != 2:
-                    raise ValueError(f'{end}: a hand position needs a two-link arm (this arm '
-                                     f'has n={n}); give {end}_joints instead')
+                if n != 2 and end == 'start':
+                    raise ValueError(f'start: a hand position needs a two-link arm (this arm '
+                                     f'has n={n}); give start_joints instead')
                 try:
-                    q = self.arm.inverse_kinematics(hand, elbow=self.elbow)
+                    if n == 2:
+                        q = self.arm.inverse_kinematics(hand, elbow=self.elbow)
+                    else:
+                        # A redundant arm's final posture is free (chosen by the solver);
+                        # this is its starting guess.
+                        q = _free_goal_guess(self.arm, joints['start'], hand,
+                                             self.duration)
                 except ValueError as exc:
                     raise ValueError(f'{end} {hand.tolist()} m: {exc}') from None
                 set_(self, end, hand)
@@ -179,6 +188,7 @@ class MovementProblem:
         z0 = self.arm.holding_torque(joints['start'], 0.0)
         zf = self.arm.holding_torque(joints['goal'], self.duration)
         zeros = np.zeros(n)
+        self._derived['free_goal'] = n > 2 and self.goal_joints is None
         derived = {'q0': joints['start'], 'qf': joints['goal'], 'hand0': hand0,
                    'handf': handf, 'x0': np.concatenate([joints['start'], zeros, z0]),
                    'xf': np.concatenate([joints['goal'], zeros, zf])}
@@ -201,6 +211,17 @@ class MovementProblem:
     def qf(self) -> np.ndarray:
         """Return the goal joint angles, rad, shape (n,) (theta_1 unwrapped to the start's)."""
         return self._derived['qf']
+
+    @property
+    def free_goal(self) -> bool:
+        """
+        Return whether the final posture is free (a hand goal on an arm with n > 2).
+
+        Then the solver chooses the final posture on the goal's posture manifold
+        (:mod:`~mtc_planner.core.free_posture`), :attr:`qf` and :attr:`xf` are only its
+        starting guess, and the chosen posture is the result's last sample.
+        """
+        return self._derived['free_goal']
 
     @property
     def hand_start(self) -> np.ndarray:
@@ -242,6 +263,21 @@ class MovementProblem:
         else:
             t[-1] = T
         return t
+
+
+def _free_goal_guess(arm: Arm, q0: np.ndarray, hand: np.ndarray,
+                     duration: float) -> np.ndarray:
+    """Return the starting guess of a free final posture (checked reach first)."""
+    # Imported here: free_posture loads the kernels (numba), which message conversion and
+    # the command-line clients that build problems for two-link arms do not need.
+    from mtc_planner.core.free_posture import posture_guess
+    rmin, rmax = _reach(arm)
+    r = float(np.hypot(*hand))
+    # The workspace's edge is a singular posture: its manifold has no tangent.
+    if not rmin < r < rmax:
+        raise ValueError(f'p is unreachable: hand distance {r:.6g} m from the shoulder is '
+                         f'outside ({rmin:.6g}, {rmax:.6g}) m')
+    return posture_guess(arm, q0, hand, duration)
 
 
 def _reach(arm: Arm) -> tuple[float, float]:

@@ -80,6 +80,9 @@ class PaperShooting:
         if problem.n_via:
             raise ValueError("method 'shooting' (the paper's scheme) plans point-to-point "
                              "movements; use method 'msn' for via points")
+        if problem.free_goal:
+            raise ValueError("goal: method 'shooting' (the paper's scheme) needs a fixed goal "
+                             "posture; use method 'msn' for a free final posture")
         if not (np.isfinite(gamma) and 0.0 < gamma <= 1.0):
             raise ValueError(f'gamma must satisfy 0 < gamma <= 1, got {gamma!r}')
         if not (np.isfinite(epsilon) and epsilon > 0.0):
