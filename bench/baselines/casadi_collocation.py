@@ -22,7 +22,11 @@ and solved by IPOPT with exact Hessians through CasADi.
 * Via points: one phase per segment between via points, each with its share of the
   intervals (by the minimum-jerk passage times); the passage times are decision variables
   (free, as in the project's solver), the hand is constrained to the via point at each.
-* Boundary conditions of the problem (X_0, X_f: at rest, holding torque).
+* Boundary conditions of the problem (X_0, X_f: at rest, holding torque). With a free final
+  posture (a hand goal on a redundant arm, ``problem.free_goal``) the final posture is a
+  decision variable like any other: the hand on the goal, at rest, the torque the holding
+  torque of whatever posture the NLP picks (no transversality condition: it is what IPOPT's
+  optimality conditions imply).
 * Initial guess: the project's minimum-jerk joint-space reference
   (:func:`~mtc_planner.core.initial_guess.reference_trajectory`), its torques by inverse
   dynamics and their rates, i.e. the same start as the project's fast solver.
@@ -101,6 +105,24 @@ def arm_dynamics(model: KernelModel):
     theta_ddot = ca.solve(mass, z - bias)
     return ca.Function('f', [x, u], [ca.vertcat(theta_dot, theta_ddot, u)], ['X', 'u'],
                        ['Xdot'])
+
+
+def _holding(model: KernelModel):
+    """Return a CasADi function ``g(theta) -> holding torque (n)``, N m (at rest)."""
+    n = model.n
+    theta = ca.SX.sym('theta', n)
+    tri = ca.DM(np.tril(np.ones((n, n))))
+    phi = ca.mtimes(tri, theta)
+    gx, gy = float(model.gravity[0]), float(model.gravity[1])
+    w = ca.vertcat(*[model.beta[j] * (gx * ca.sin(phi[j]) - gy * ca.cos(phi[j]))
+                     for j in range(n)])
+    if model.has_force:
+        hand = ca.vertcat(sum(model.length[j] * ca.cos(phi[j]) for j in range(n)),
+                          sum(model.length[j] * ca.sin(phi[j]) for j in range(n)))
+        force = ca.mtimes(ca.DM(model.kp), hand - ca.DM(model.anchor))
+        w = w - ca.vertcat(*[model.length[j] * (-ca.sin(phi[j]) * force[0]
+                                                + ca.cos(phi[j]) * force[1]) for j in range(n)])
+    return ca.Function('g', [theta], [ca.mtimes(tri.T, w)])
 
 
 def _hand(model: KernelModel):
@@ -197,7 +219,12 @@ class HermiteSimpson:
         # ---------------------------------------------------------------- boundary conditions
         via_rows = [hand(xs[:n, first[p]]) - ca.DM(problem.via[p - 1])
                     for p in range(1, phases)]
-        ends = [xs[:, 0] - ca.DM(problem.x0), xs[:, total] - ca.DM(problem.xf)]
+        if problem.free_goal:
+            xf = xs[:, total]
+            ends = [xs[:, 0] - ca.DM(problem.x0), hand(xf[:n]) - ca.DM(problem.hand_goal),
+                    xf[n:2 * n], xf[2 * n:] - _holding(model)(xf[:n])]
+        else:
+            ends = [xs[:, 0] - ca.DM(problem.x0), xs[:, total] - ca.DM(problem.xf)]
         order = [times[p + 1] - times[p] for p in range(phases)] if problem.n_via else []
         g = ca.vertcat(*defects, *ends, *via_rows, *order)
         n_eq = g.numel() - len(order)

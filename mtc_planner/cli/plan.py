@@ -6,7 +6,11 @@
 Coordinates are metres with the shoulder at the origin (horizontal plane: X to the side, Y
 forward); ``--gravity`` is a vector in the plane's coordinates (the paper's vertical plane,
 Y down: ``--gravity 0 9.81``). The default arm is Table 1 of Uno et al. (1989); ``--arm``
-reads ArmParams from YAML (keys mass, length, com, inertia, viscosity; lists, SI units).
+reads ArmParams from YAML (keys mass, length, com, inertia, viscosity; lists, SI units) with
+any number of links. Each end is a hand position (``--start``, ``--goal``) or joint angles
+(``--start-joints``, ``--goal-joints``, rad, one per link); an arm of more than two links
+starts from joint angles, and with ``--goal`` its final posture is the one the criterion
+chooses (``docs/redundant_arm.md``).
 
 Output JSON keys: ``model``, ``t`` (N, s), ``hand`` (N x 2, m), ``joint_positions`` (N x n,
 rad), ``joint_velocities`` (N x n, rad/s), ``torques`` (N x n, N m), ``cost_torque_change``
@@ -26,6 +30,8 @@ Examples
         --duration 1.0 --output plan.json --plot plan.png      (one line)
     mtc-plan --start 0.25 0.40 --goal 0.35 -0.20 --duration 0.8 --gravity 0 9.81
         --elbow negative --repeat 20                           (one line)
+    mtc-plan --arm three_link.yaml --start-joints 0.3 1.2 0.4 --goal 0.25 0.3
+        --duration 1.0                                         (one line)
 
 """
 
@@ -55,7 +61,8 @@ EXIT_USAGE = 2
 EXIT_NOT_CONVERGED = 3
 
 # Problem fields and arm settings, mapped to the option that sets them (for error messages).
-_FIELD_OPTIONS = {'start': '--start', 'goal': '--goal', 'via': '--via', 'duration': '--duration',
+_FIELD_OPTIONS = {'start': '--start', 'goal': '--goal', 'start_joints': '--start-joints',
+                  'goal_joints': '--goal-joints', 'via': '--via', 'duration': '--duration',
                   'dt': '--dt', 'elbow': '--elbow', 'stiffness': '--spring-k',
                   'anchor': '--spring-anchor', 'gravity': '--gravity',
                   'payload_mass': '--payload'}
@@ -117,10 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
                 'torque change) and write it as JSON.')
     p.add_argument('--model', choices=MODELS, default='min-torque-change',
                    help='planning model (default: min-torque-change)')
-    p.add_argument('--start', nargs=2, type=_finite, required=True, metavar=('X', 'Y'),
-                   help='start hand position, m')
-    p.add_argument('--goal', nargs=2, type=_finite, required=True, metavar=('X', 'Y'),
-                   help='goal hand position, m')
+    add_end_options(p)
     p.add_argument('--via', nargs=2, type=_finite, action='append', default=[],
                    metavar=('X', 'Y'), help='via point, m (repeat for several, in order)')
     p.add_argument('--duration', type=_positive, required=True, metavar='S',
@@ -147,6 +151,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--plot', metavar='FILE.png',
                    help='draw the hand path beside the speed (and curvature) profile')
     return p
+
+
+def add_end_options(p: argparse.ArgumentParser) -> None:
+    """
+    Add the movement's ends to ``p``: ``--start`` or ``--start-joints``, ``--goal`` or
+    ``--goal-joints`` (exactly one of each; argparse names both options when both are given).
+    """
+    start = p.add_mutually_exclusive_group(required=True)
+    start.add_argument('--start', nargs=2, type=_finite, metavar=('X', 'Y'),
+                       help='start hand position, m (two-link arms)')
+    start.add_argument('--start-joints', nargs='+', type=_finite, metavar='Q',
+                       help='start joint angles, rad (one per link)')
+    goal = p.add_mutually_exclusive_group(required=True)
+    goal.add_argument('--goal', nargs=2, type=_finite, metavar=('X', 'Y'),
+                      help='goal hand position, m (on an arm of more than two links the '
+                           'final posture is then chosen by the criterion)')
+    goal.add_argument('--goal-joints', nargs='+', type=_finite, metavar='Q',
+                      help='goal joint angles, rad (one per link)')
 
 
 def _load_arm_params(path: str) -> ArmParams:
@@ -178,8 +200,9 @@ def _problem(args) -> MovementProblem:
         force = Spring(args.spring_k, args.spring_anchor) if args.spring_k else None
         arm = Arm(params, gravity=args.gravity, payload_mass=args.payload, hand_force=force)
         return MovementProblem(arm=arm, duration=args.duration, start=args.start,
-                               goal=args.goal, via=args.via or None, elbow=args.elbow,
-                               dt=args.dt)
+                               goal=args.goal, start_joints=args.start_joints,
+                               goal_joints=args.goal_joints, via=args.via or None,
+                               elbow=args.elbow, dt=args.dt)
     except ValueError as exc:
         raise _UsageError(f'argument {_option_for(str(exc))}: {exc}') from None
 

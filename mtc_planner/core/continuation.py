@@ -22,6 +22,9 @@ where Newton's method starts.
 The goal moves in joint space, so every member is reachable and keeps the elbow branch,
 and the holding torques at the goal (gravity, spring) follow it. Movements with via points
 are not continued (their passage times and multipliers would need a path of their own).
+A free final posture (a hand goal on a redundant arm) is continued to its starting guess
+``problem.qf`` held fixed, and then released: the last solve is the free problem started
+from the solution of the last member, or of the one before if that fails (up to three).
 """
 
 from __future__ import annotations
@@ -43,14 +46,16 @@ GROW = 1.5
 MIN_STEP = 1.0 / 256.0
 # ... or after this many solves in all.
 MAX_SOLVES = 40
+# Members from which the free final posture is released, at most (the last ones first).
+_FREE_STARTS = 3
 # Statuses worth a continuation: the iteration stalled or blew up. An exhausted iteration
 # limit is the caller's budget and is reported as it is.
 _CONTINUABLE = (Status.LINE_SEARCH, Status.SINGULAR, Status.DIVERGED)
 
 
 def _member(problem: MovementProblem, lam: float) -> MovementProblem:
-    """Return the family member at ``lam`` (the problem itself at 1)."""
-    if lam >= 1.0:
+    """Return the family member at ``lam`` (the problem itself at 1 unless its goal is free)."""
+    if lam >= 1.0 and not problem.free_goal:
         return problem
     return MovementProblem(arm=problem.arm, duration=problem.duration,
                            start_joints=problem.q0,
@@ -90,6 +95,7 @@ def continue_on_goal(problem: MovementProblem, failed: TorqueChangeResult,
     nit, nfev = int(failed.nit), int(failed.nfev)
     done, step, last = 0.0, FIRST_STEP, None
     final = None
+    solved = []
     with warnings.catch_warnings():
         # Failed members are part of the method; only the overall outcome is reported.
         warnings.simplefilter('ignore', RuntimeWarning)
@@ -102,10 +108,23 @@ def continue_on_goal(problem: MovementProblem, failed: TorqueChangeResult,
                 step *= 0.5
                 continue
             done, last = lam, res
+            solved.append(res)
             if lam >= 1.0:
                 final = res
                 break
             step *= GROW
+        if problem.free_goal:
+            # The family ends at the free posture's guess, held fixed; release it, from the
+            # last member back (the free optimum may lie nearer an earlier one).
+            final = None
+            for start in solved[::-1][:_FREE_STARTS]:
+                res = solve(problem, start)
+                nit, nfev = nit + int(res.nit), nfev + int(res.nfev)
+                record.append({'fraction': 1.0, 'success': bool(res.success),
+                               'nit': int(res.nit), 'free': True})
+                if res.success:
+                    final = res
+                    break
     solve_time = float(failed.solve_time) + time.perf_counter() - t0
     if final is None:
         out = failed
