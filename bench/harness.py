@@ -234,8 +234,7 @@ def three_link_params() -> ArmParams:
 
     Hand link 0.12 m, 0.4 kg, 0.003 kg m^2 about the wrist, viscosity 0.05 N m s/rad.
     """
-    return ArmParams(mass=(0.9, 1.1, 0.4), length=(0.25, 0.35, 0.12), com=(0.11, 0.15, 0.06),
-                     inertia=(0.065, 0.1, 0.003), viscosity=(0.08, 0.08, 0.05))
+    return ArmParams.uno1989_with_hand()
 
 
 def three_link_problem(links: int = 3, duration: float = 1.0) -> MovementProblem:

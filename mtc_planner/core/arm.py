@@ -121,6 +121,20 @@ class ArmParams:
                    inertia=(0.065, 0.100),   # kg m^2, about the proximal joint
                    viscosity=(0.08, 0.08))   # kg m^2/s
 
+    @classmethod
+    def uno1989_with_hand(cls) -> 'ArmParams':
+        """
+        Return a redundant three-link arm: Table 1's two links and a light hand.
+
+        Hand link 0.12 m, 0.4 kg, centre of mass 0.06 m from the wrist, 0.003 kg m^2 about
+        the wrist, wrist viscosity 0.05 N m s/rad (not from the paper: a plausible hand for
+        the redundant-arm examples and tests).
+        """
+        table1 = cls.uno1989()
+        return cls(mass=(*table1.mass, 0.4), length=(*table1.length, 0.12),
+                   com=(*table1.com, 0.06), inertia=(*table1.inertia, 0.003),
+                   viscosity=(*table1.viscosity, 0.05))
+
     @property
     def n(self) -> int:
         """Return the number of links (and joints)."""
