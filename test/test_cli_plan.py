@@ -152,3 +152,53 @@ def test_stdout_without_output_and_lazy_matplotlib():
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)
     assert KEYS <= set(doc)
+
+
+def _three_link_yaml(tmp_path):
+    path = tmp_path / 'three.yaml'
+    path.write_text(yaml.safe_dump(ArmParams.uno1989_with_hand().to_dict()))
+    return str(path)
+
+
+def test_ends_in_joints_give_the_hand_plan(tmp_path, capsys):
+    rc, by_hand, _ = _run(MOVE, tmp_path, capsys)
+    q = by_hand['joint_positions']
+    joints = ['--start-joints', *map(repr, q[0]), '--goal-joints', *map(repr, q[-1]),
+              '--duration', '0.6']
+    rc2, by_joints, _ = _run(joints, tmp_path, capsys)
+    assert rc == rc2 == 0
+    np.testing.assert_allclose(by_joints['joint_positions'], q, atol=1e-12)
+
+
+def test_three_link_arm_with_a_hand_goal_chooses_the_posture(tmp_path, capsys):
+    rc, doc, err = _run(['--arm', _three_link_yaml(tmp_path), '--start-joints', '0.3', '1.2',
+                         '0.4', '--goal', '0.2', '0.45', '--duration', '1'], tmp_path, capsys)
+    assert rc == 0, err
+    assert len(doc['joint_positions'][-1]) == 3
+    np.testing.assert_allclose(doc['hand'][-1], [0.2, 0.45], atol=1e-9)
+
+
+@pytest.mark.parametrize('args, options', [
+    (['--start', '0.075', '0.45', '--start-joints', '0.3', '1.2', '--goal', '0.075', '0.3'],
+     ('--start', '--start-joints')),
+    (['--start', '0.075', '0.45', '--goal', '0.075', '0.3', '--goal-joints', '0.3', '1.2'],
+     ('--goal', '--goal-joints')),
+    (['--start-joints', '0.3', '1.2', '0.4', '--goal', '0.075', '0.3'], ('--start-joints',)),
+    (['--start-joints', '0.3', '1.2', '--goal-joints', '1.0'], ('--goal-joints',)),
+])
+def test_ends_given_twice_or_of_the_wrong_length_exit_2(args, options, tmp_path, capsys):
+    rc, doc, err = _run([*args, '--duration', '0.6'], tmp_path, capsys)
+    assert rc == 2 and doc is None
+    assert all(option in err for option in options), err
+
+
+@pytest.mark.parametrize('args, option', [
+    (['--start-joints', '0.3', '1.2', '--goal', '0.0', '0.5'], '--start-joints'),
+    (['--start', '0.1', '0.4', '--goal', '0.0', '0.5'], '--start'),
+    (['--start-joints', '0.3', '1.2', '0.4', '--goal', '0.0', '0.9'], '--goal'),
+])
+def test_three_link_bad_ends_exit_2_naming_the_option(args, option, tmp_path, capsys):
+    rc, _, err = _run(['--arm', _three_link_yaml(tmp_path), *args, '--duration', '1'],
+                      tmp_path, capsys)
+    assert rc == 2
+    assert f'argument {option}:' in err

@@ -225,6 +225,31 @@ def test_goal_from_the_current_posture():
     assert spec.problem.q0.tolist() == q0.tolist()
 
 
+def test_ends_in_joints_replace_the_hand_positions():
+    q0, qf = [0.5, 1.7], [1.0, 0.9]
+    msg = _request(**{'start.x': math.nan, 'goal.x': math.nan, 'goal_joints': qf,
+                      'start_state.position': q0})
+    problem = convert.plan_spec_from_request(msg, DEFAULTS).problem
+    assert problem.q0.tolist() == q0 and problem.qf.tolist() == qf
+
+
+def test_a_hand_goal_on_a_three_link_arm_leaves_the_posture_free():
+    defaults = convert.PlannerDefaults(params=ArmParams.uno1989_with_hand())
+    msg = _request(**{'start_state.position': [0.3, 1.2, 0.4]})
+    msg.goal.x, msg.goal.y = 0.2, 0.45
+    assert convert.plan_spec_from_request(msg, defaults).problem.free_goal
+
+
+@pytest.mark.parametrize('fields, name', [({'goal_joints': [1.0]}, 'goal_joints'),
+                                          ({'start_state.position': [0.3, 1.2, 0.4]},
+                                           'start_state.position'),
+                                          ({'goal_joints': [1.0, math.nan]}, 'goal_joints')])
+def test_joint_ends_of_the_wrong_length_name_the_field(fields, name):
+    with pytest.raises(convert.RequestError, match=f'^{name} must be 2 finite') as info:
+        convert.plan_spec_from_request(_request(**fields), DEFAULTS)
+    assert info.value.status == convert.STATUS_INVALID_REQUEST
+
+
 NAN = float('nan')
 BAD_REQUESTS = [
     ({'goal.x': NAN}, convert.STATUS_INVALID_REQUEST, 'goal.x must be finite'),

@@ -10,6 +10,7 @@ same request id on ``plan_result``, then writes it as JSON (the keys of ``mtc-pl
 
     mtc-request --model min-torque-change --start -0.175 0.3 --goal 0.075 0.3 --duration 0.6
     mtc-request --start 0.075 0.45 --goal -0.05 0.3 --via 0.03 0.4 --duration 1 --repeat 50
+    mtc-request --start-joints 0.3 1.2 --goal-joints 1.0 0.9 --duration 1
     mtc-request ... --ros-args -r __ns:=/robot1     # a planner in another namespace
 
 ``--repeat N`` sends N requests (ids ``ID-1`` .. ``ID-N``), each when the previous one is
@@ -82,14 +83,26 @@ def request_from_args(args, request_id):
                       sample_period=float(args.dt), elbow=args.elbow,
                       method=args.method or '', payload_mass=float(args.payload),
                       spring_stiffness=float(args.spring_k or 0.0))
-    msg.start.x, msg.start.y = args.start
-    msg.goal.x, msg.goal.y = args.goal
+    # Ends in joints: start_state.position (the arm at rest there) and goal_joints, rad.
+    if args.start_joints is not None:
+        msg.start_state.position = [float(q) for q in args.start_joints]
+    else:
+        msg.start.x, msg.start.y = args.start
+    if args.goal_joints is not None:
+        msg.goal_joints = [float(q) for q in args.goal_joints]
+    else:
+        msg.goal.x, msg.goal.y = args.goal
     msg.via_points = [Point(x=x, y=y) for x, y in args.via]
     msg.gravity.x, msg.gravity.y = args.gravity
     if args.spring_anchor is not None:
         msg.spring_anchor.x, msg.spring_anchor.y = args.spring_anchor
     if args.arm:
         params = _load_arm(args.arm)
+        for option, q in (('--start-joints', args.start_joints),
+                          ('--goal-joints', args.goal_joints)):
+            if q is not None and len(q) != params.n:
+                raise _UsageError(f'argument {option}: needs {params.n} joint angles (one per '
+                                  f'link of --arm), got {len(q)}')
         for name, value in params.to_dict().items():
             setattr(msg.arm, name, value)
     return msg

@@ -344,13 +344,15 @@ class Arm:
 
     @property
     def reach(self) -> tuple[float, float]:
-        """Return ``(r_min, r_max)``, the hand's distance range from the shoulder, m (n == 2)."""
+        """
+        Return ``(r_min, r_max)``, the hand's distance range from the shoulder, m.
+
+        Any n: the arm folds back to max(0, 2 L_longest - sum L) and stretches to sum L
+        (|L1 - L2| and L1 + L2 for two links).
+        """
         length = self._length
-        if self._n == 1:
-            return float(length[0]), float(length[0])
-        if self._n != 2:
-            raise ValueError(f'reach is defined for n == 2 only, this arm has n={self._n}')
-        return float(abs(length[0] - length[1])), float(length[0] + length[1])
+        total = float(length.sum())
+        return max(0.0, 2.0 * float(length.max()) - total), total
 
     def __repr__(self):
         """Summarise the model."""

@@ -171,7 +171,7 @@ class MovementProblem:
         set_(self, 'via', via)
         hand0 = self.arm.forward_kinematics(joints['start'])
         handf = self.arm.forward_kinematics(joints['goal'])
-        rmin, rmax = _reach(self.arm)
+        rmin, rmax = self.arm.reach
         for k, v in enumerate(via):
             r = float(np.hypot(*v))
             if r > rmax or r < rmin:
@@ -271,17 +271,10 @@ def _free_goal_guess(arm: Arm, q0: np.ndarray, hand: np.ndarray,
     # Imported here: free_posture loads the kernels (numba), which message conversion and
     # the command-line clients that build problems for two-link arms do not need.
     from mtc_planner.core.free_posture import posture_guess
-    rmin, rmax = _reach(arm)
+    rmin, rmax = arm.reach
     r = float(np.hypot(*hand))
     # The workspace's edge is a singular posture: its manifold has no tangent.
     if not rmin < r < rmax:
         raise ValueError(f'p is unreachable: hand distance {r:.6g} m from the shoulder is '
                          f'outside ({rmin:.6g}, {rmax:.6g}) m')
     return posture_guess(arm, q0, hand, duration)
-
-
-def _reach(arm: Arm) -> tuple[float, float]:
-    """Return the hand's reachable distance range from the shoulder, m, for any n."""
-    length = arm.effective_params.length
-    longest = float(length.max())
-    return max(0.0, 2.0 * longest - float(length.sum())), float(length.sum())

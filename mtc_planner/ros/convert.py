@@ -247,9 +247,11 @@ def plan_spec_from_request(msg, defaults, start_joints=None):
         The request (any object with its fields).
     defaults : PlannerDefaults
         Values for the fields the request leaves empty, and the limits.
-    start_joints : array_like, shape (2,), optional
+    start_joints : array_like, shape (n,), optional
         Start from these joint angles (rad) instead of the request's ``start`` hand position
-        (the planner's ``goal`` topic plans from the arm's current posture).
+        or ``start_state.position`` (the planner's ``goal`` topic plans from the arm's
+        current posture). A request's non-empty ``goal_joints`` (rad) replaces ``goal``;
+        with a hand goal on an arm of more than two links the final posture is free.
 
     Returns
     -------
@@ -292,7 +294,13 @@ def plan_spec_from_request(msg, defaults, start_joints=None):
     if samples > defaults.max_samples:
         raise _invalid(f'sample_period {dt} s would make {samples:.3g} samples over '
                        f'{duration} s (at most {defaults.max_samples})')
-    goal = _plane('goal', msg.goal)
+    # Ends given in joints: goal_joints instead of goal, start_state.position instead of start.
+    goal_q = np.asarray(getattr(msg, 'goal_joints', ()), dtype=float)
+    goal = _plane('goal', msg.goal) if goal_q.size == 0 else None
+    state = getattr(msg, 'start_state', None)
+    start_q = np.asarray(state.position if state is not None else (), dtype=float)
+    if start_joints is None and start_q.size:
+        start_joints = start_q
     start = None if start_joints is not None else _plane('start', msg.start)
     via = [_plane(f'via_points[{k}]', p) for k, p in enumerate(msg.via_points)]
     stiffness = _finite_number('spring_stiffness', msg.spring_stiffness)
@@ -314,17 +322,24 @@ def plan_spec_from_request(msg, defaults, start_joints=None):
     params = _arm_params(msg.arm, defaults.params)
     arm = Arm(params, gravity=gravity, payload_mass=payload,
               hand_force=Spring(stiffness, anchor) if stiffness > 0.0 else None)
+    for name, q in (('start_state.position', start_q if start_q.size else None),
+                    ('goal_joints', goal_q if goal_q.size else None)):
+        if q is not None and (q.shape != (arm.n,) or not np.all(np.isfinite(q))):
+            raise _invalid(f'{name} must be {arm.n} finite joint angles (rad), got '
+                           f'{np.asarray(q).tolist()}')
     if start is not None:
         _check_reachable('start', start, arm)
-    _check_reachable('goal', goal, arm)
+    if goal is not None:
+        _check_reachable('goal', goal, arm)
     for k, point in enumerate(via):
         _check_reachable(f'via_points[{k}]', point, arm)
-    if start is not None and not via and np.array_equal(start, goal):
+    if start is not None and goal is not None and not via and np.array_equal(start, goal):
         raise _invalid(f'goal equals start ({start[0]:.6g}, {start[1]:.6g}) m: '
                        'there is no movement to plan')
     try:
         problem = MovementProblem(
             arm=arm, duration=duration, start=start, goal=goal,
+            goal_joints=goal_q if goal_q.size else None,
             start_joints=None if start_joints is None else np.asarray(start_joints, float),
             via=np.array(via) if via else None, elbow=elbow, dt=dt)
     except ValueError as error:
