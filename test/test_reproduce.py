@@ -296,3 +296,17 @@ def test_bad_input_is_rejected():
         R.sweep_point('T3-T5', 'left', 0.05, R.MJ)
     with pytest.raises(ValueError, match='unknown figure'):
         R.Reproduction().figure('fig99')
+
+
+def test_redundant_arm_figure_chooses_the_sweep_minimum(rep):
+    fig = rep.figure('redundant')
+    assert all(c.holds for c in fig.claims), [c.numbers for c in fig.claims]
+    sweep = fig.data['sweep']
+    finite = np.isfinite(sweep['cost'])
+    # The sweep sees other orientations cost more (not a flat line), and its best is the
+    # chosen posture's.
+    assert np.nanmax(sweep['cost']) > 2.0 * sweep['chosen_cost']
+    k = int(np.nanargmin(np.where(finite, sweep['cost'], np.nan)))
+    assert abs(sweep['phi'][k] - sweep['chosen_phi']) < 1e-12
+    for row in fig.table.rows:
+        assert row['converged'] and row['transversality'] < 1e-6

@@ -8,7 +8,8 @@
     mtc-reproduce --out DIR [--quick] [--dpi DPI]
 
 Writes into DIR one PNG per figure (Uno et al. 1989 Figs. 3, 4, 5, 6, 7, 9; Flash & Hogan 1985
-Figs. 1, 10A, 11 and the V_max = 1.875 A/t relation; the one-or-two speed peaks sweep), each
+Figs. 1, 10A, 11 and the V_max = 1.875 A/t relation; the one-or-two speed peaks sweep; the
+redundant arm's chosen final postures), each
 with the torque-change model solid and the minimum-jerk model dashed, hand path on the left
 and speed (and curvature) on the right; ``summary.json`` (the claims, each with ``paper``,
 ``figure``, ``claim``, ``numbers`` and ``holds``, and a table per figure); and ``README.md``
@@ -496,11 +497,48 @@ def _draw_sweep(fig_result, path, dpi):
     plt.close(fig)
 
 
+def _draw_redundant(fig_result, path, dpi):
+    plt = _pyplot()
+    from mtc_planner.core.arm import Arm, ArmParams
+    arm = Arm(ArmParams.uno1989_with_hand())
+    d = fig_result.data
+    fig, (ax, sp) = plt.subplots(1, 2, figsize=(11, 4.8), width_ratios=[1.1, 1.0])
+    pts = arm.joint_positions(d['start'])
+    ax.plot(pts[:, 0], pts[:, 1], '-o', color='0.5', ms=3, lw=2.5, label='start posture')
+    for k, (f, color) in enumerate(zip(d['fan'], _colors(len(d['fan'])))):
+        pts = arm.joint_positions(f['posture'])
+        ax.plot(pts[:, 0], pts[:, 1], '-o', color=color, ms=2.5, lw=1.5, alpha=0.9)
+        ax.plot(f['hand'][:, 0], f['hand'][:, 1], ':', color=color, lw=1)
+        ax.plot(*f['goal'], 's', color=color, ms=4)
+    ax.plot(0.0, 0.0, 'k+', ms=10)
+    _path_axes(ax, 'a: from one start posture to a fan of hand goals: chosen final postures '
+               '(hand paths dotted)')
+    ax.title.set_fontsize(9)
+    ax.legend(fontsize=8, loc='lower left')
+    sw = d['sweep']
+    order = np.argsort(sw['phi'])
+    sp.semilogy(np.degrees(sw['phi'][order]), sw['cost'][order], 'k.-', lw=1,
+                label='final posture fixed')
+    sp.semilogy([np.degrees(sw['chosen_phi'])], [sw['chosen_cost']], 'o', color='C3',
+                ms=8, mfc='none', mew=2, label='posture left free (chosen)')
+    sp.set_xlabel('final orientation of the last link (deg)')
+    sp.set_ylabel('C_T')
+    sp.set_title(f'b: C_T over the last link\'s final orientation, goal '
+                 f'{tuple(sw["goal"].tolist())} m', fontsize=10)
+    sp.grid(alpha=0.3, which='both')
+    sp.legend(fontsize=8)
+    fig.suptitle('The redundant arm (three links): the final posture chosen by minimum '
+                 'torque change', fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+
+
 DRAW = {
     'uno_fig3': _draw_uno_fig3, 'uno_fig4': _draw_uno_fig4, 'uno_fig5': _draw_uno_fig5,
     'uno_fig6': _draw_uno_fig6, 'uno_fig7': _draw_uno_fig7, 'uno_fig9': _draw_uno_fig9,
     'fh_fig1': _draw_fh_fig1, 'fh_fig10a': _draw_fh_fig10a, 'fh_vmax': _draw_fh_vmax,
-    'fh_fig11': _draw_fh_fig11, 'sweep': _draw_sweep,
+    'fh_fig11': _draw_fh_fig11, 'sweep': _draw_sweep, 'redundant': _draw_redundant,
 }
 """Figure key to drawing function ``draw(FigureResult, path, dpi)``."""
 

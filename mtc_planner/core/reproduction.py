@@ -49,6 +49,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.spatial import cKDTree
 
+from mtc_planner.core import redundant_figure
 from mtc_planner.core.arm import Arm, ArmParams
 from mtc_planner.core.metrics import (chord_deviation, chord_geometry, curvature, hand_speed,
                                       number_of_speed_peaks, speed_peaks, via_time_ratio)
@@ -1579,6 +1580,25 @@ def _series_key(key) -> str:
     return f'{ch}/{side}/{MODEL_NAMES[model]}'
 
 
+def _redundant(rep: Reproduction) -> FigureResult:
+    """The redundant arm's chosen final postures (:mod:`~mtc_planner.core.redundant_figure`)."""
+    numbers = redundant_figure.compute(quick=rep.settings.quick)
+    columns = [('goal', 'hand goal (m)'), ('posture_deg', 'chosen final posture (deg)'),
+               ('cost', 'C_T'), ('nit', 'iterations'), ('converged', 'converged'),
+               ('transversality', 'transversality residual (rel.)')]
+    sw = numbers['sweep']
+    remark = (f'For the goal {sw["goal"].tolist()} m the criterion turns the last link to '
+              f'{np.degrees(sw["chosen_phi"]):.1f} deg (C_T {sw["chosen_cost"]:.4g}); the '
+              f'sweep over its orientation has its least C_T '
+              f'{np.nanmin(sw["cost"]):.4g} there.')
+    return FigureResult('redundant', UNO, 'Discussion (open question)',
+                        'The redundant arm: the final posture chosen by minimum torque change',
+                        {}, numbers, Table(columns, redundant_figure.table_rows(numbers)),
+                        [Claim(UNO, 'Discussion', c, n, h, note)
+                         for c, n, h, note in redundant_figure.claims(numbers)],
+                        remark=remark)
+
+
 FIGURES = {
     'uno_fig3': ('Uno et al. Fig. 3', _uno_fig3),
     'uno_fig4': ('Uno et al. Fig. 4', _uno_fig4),
@@ -1591,5 +1611,6 @@ FIGURES = {
     'fh_vmax': ('Flash & Hogan V_max = 1.875 A/t', _fh_vmax),
     'fh_fig11': ('Flash & Hogan Fig. 11', _fh_fig11),
     'sweep': ('Open question: one or two speed peaks', _sweep),
+    'redundant': ('Open question: the redundant arm', _redundant),
 }
 """Figure key to (progress label, computing function), in README order."""
