@@ -237,20 +237,48 @@ def three_link_params() -> ArmParams:
     return ArmParams.uno1989_with_hand()
 
 
+def four_link_params() -> ArmParams:
+    """
+    Return a four-link arm: :func:`three_link_params` and a light finger.
+
+    Finger link 0.08 m, 0.15 kg, centre of mass 0.04 m, 0.0004 kg m^2 about its joint,
+    viscosity 0.03 N m s/rad.
+    """
+    three = three_link_params()
+    return ArmParams(mass=(*three.mass, 0.15), length=(*three.length, 0.08),
+                     com=(*three.com, 0.04), inertia=(*three.inertia, 0.0004),
+                     viscosity=(*three.viscosity, 0.03))
+
+
 def three_link_problem(links: int = 3, duration: float = 1.0) -> MovementProblem:
     """
-    Return a free movement given by joint angles (rad) in ``duration`` s, for 2 or 3 links.
+    Return a free movement given by joint angles (rad) in ``duration`` s, for 2 to 4 links.
 
     Three links: (0.3, 1.2, 0.4) -> (1.0, 0.9, -0.2) rad on :func:`three_link_params`; two
-    links: the same shoulder and elbow angles on the Table 1 arm.
+    links: the same shoulder and elbow angles on the Table 1 arm; four links: the three-link
+    movement and the finger 0.2 -> 0.3 rad on :func:`four_link_params`.
     """
+    if links == 4:
+        return MovementProblem(arm=Arm(four_link_params()), duration=duration,
+                               start_joints=(0.3, 1.2, 0.4, 0.2),
+                               goal_joints=(1.0, 0.9, -0.2, 0.3))
     if links == 3:
         return MovementProblem(arm=Arm(three_link_params()), duration=duration,
                                start_joints=(0.3, 1.2, 0.4), goal_joints=(1.0, 0.9, -0.2))
     if links == 2:
         return MovementProblem(arm=Arm(), duration=duration, start_joints=(0.3, 1.2),
                                goal_joints=(1.0, 0.9))
-    raise ValueError(f'links must be 2 or 3, got {links!r}')
+    raise ValueError(f'links must be 2, 3 or 4, got {links!r}')
+
+
+def free_posture_problem(duration: float = 1.0) -> MovementProblem:
+    """
+    Return the three-link movement from (0.3, 1.2, 0.4) rad to the hand goal (0.2, 0.45) m.
+
+    The final posture is free (chosen by the criterion; ``docs/redundant_arm.md``).
+    """
+    return MovementProblem(arm=Arm(three_link_params()), duration=duration,
+                           start_joints=(0.3, 1.2, 0.4), goal=(0.2, 0.45))
 
 
 def hand_path_difference_mm(problem: MovementProblem, t, hand, reference) -> float:

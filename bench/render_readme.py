@@ -223,8 +223,11 @@ def _scaling(res) -> list:
     return ['### 6. How cost grows', '',
             'Default solver (`msn`, numba) against CasADi/IPOPT solve alone. duration: '
             'T3 -> T6 in 0.25 to 2 s at 1 ms output; via: T4 -> T6 in 1 s through 0 to 5 '
-            'via points on a forward arc; links: the same joint movement on the Table 1 arm '
-            'and on a three-link arm (a 0.12 m hand added), 1 s.', ''] + _table(
+            'via points on a forward arc; links: the same joint movement on the Table 1 arm, '
+            'on a three-link arm (a 0.12 m hand added) and a four-link arm (a 0.08 m finger '
+            'added), 1 s; links, posture free: the three-link arm to a hand goal with the '
+            'final posture chosen by the criterion (path diff against solve_bvp with the '
+            'posture fixed at the chosen one; CasADi with the posture free).', ''] + _table(
         ('axis', 'value', 'samples', 'links', 'via points', 'median ms', 'IQR ms',
          'iterations', 'path diff mm', 'CasADi solve ms'), rows)
 

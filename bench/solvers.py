@@ -39,9 +39,9 @@ from mtc_planner.core.hamiltonian import HAVE_NUMBA
 from mtc_planner.core.mtc import METHODS, plan_min_torque_change, solver_for, warmup
 from mtc_planner.core.problem import MovementProblem
 
-from bench.harness import (bench_problem, BENCH_MOVEMENTS, hand_path_difference_mm, measure,
-                           profile_top, summary, sweep_problem, three_link_problem,
-                           via_problem)
+from bench.harness import (bench_problem, BENCH_MOVEMENTS, free_posture_problem,
+                           hand_path_difference_mm, measure, profile_top, summary,
+                           sweep_problem, three_link_problem, via_problem)
 
 __all__ = ['reference', 'check_solution', 'project_rows', 'breakdown', 'baseline_rows',
            'scaling',
@@ -288,7 +288,9 @@ def scaling(repeats: int, budget_s: float, quick: bool = False, with_casadi: boo
 
     Axes: ``duration`` (0.25 to 2 s of T3 -> T6 at 1 ms output: 250 to 2000 samples),
     ``via`` (0 to 5 via points on T4 -> T6, :func:`~bench.harness.via_problem`) and ``links``
-    (2 and 3, :func:`~bench.harness.three_link_problem`); CasADi's solve alone beside each.
+    (2 to 4, :func:`~bench.harness.three_link_problem`, and the three-link hand goal with the
+    posture free, :func:`~bench.harness.free_posture_problem`); CasADi's solve alone beside
+    each.
     """
     durations = (0.25, 1.0) if quick else (0.25, 0.5, 1.0, 2.0)
     vias = (0, 2) if quick else (0, 1, 2, 3, 4, 5)
@@ -298,10 +300,45 @@ def scaling(repeats: int, budget_s: float, quick: bool = False, with_casadi: boo
                                  with_casadi))
     for m in vias:
         rows.append(_scaling_row('via', m, via_problem(m), repeats, budget_s, with_casadi))
-    for links in (2, 3):
+    for links in (2, 3, 4):
         rows.append(_scaling_row('links', links, three_link_problem(links), repeats, budget_s,
                                  with_casadi))
+    rows.append(_free_posture_row(repeats, budget_s, with_casadi))
     return rows
+
+
+def _free_posture_row(repeats, budget_s, with_casadi):
+    """
+    Return the scaling row of the three-link hand goal with the final posture free.
+
+    The reference is solve_bvp on the same movement with the final posture fixed at the
+    chosen one (the same optimum if the choice is right); CasADi solves it with the posture
+    left free, and its path is compared with the project's.
+    """
+    problem = free_posture_problem()
+    solve = _quiet(lambda: plan_min_torque_change(problem))
+    res = solve()
+    fixed = MovementProblem(arm=problem.arm, duration=problem.duration,
+                            start_joints=problem.q0, goal_joints=res.joint_positions[-1])
+    row = {'axis': 'links, posture free', 'value': problem.n, 'samples': int(res.t.size),
+           'n': problem.n, 'n_via': 0, 'backend': res.backend, 'nit': int(res.nit),
+           **check_solution(fixed, res, reference(fixed))}
+    if row['same_problem']:
+        row['time'], _ = measure(solve, repeats=repeats, budget_s=budget_s)
+    if with_casadi:
+        from bench.baselines.casadi_collocation import HermiteSimpson
+
+        hs = HermiteSimpson(problem)
+        out = hs.solve()
+        hand = problem.arm.forward_kinematics(res.nodes.sample(out.t)['q'])
+        diff = 1e3 * float(np.max(np.linalg.norm(hand - out.hand, axis=1)))
+        same = bool(out.success and abs(out.cost_torque_change / res.cost_torque_change - 1.0)
+                    <= CT_RTOL)
+        row['casadi'] = {'same_problem': same, 'path_diff_mm': diff}
+        if same:
+            times = [hs.solve().solve_time for _ in range(max(3, min(repeats, 10)))]
+            row['casadi']['time'] = summary(times)
+    return row
 
 
 def main(argv=None) -> int:

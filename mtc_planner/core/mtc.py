@@ -26,7 +26,7 @@ import inspect
 import time
 import warnings
 
-from mtc_planner.core.arm import Arm
+from mtc_planner.core.arm import Arm, ArmParams
 from mtc_planner.core.continuation import continue_on_goal
 from mtc_planner.core.forces import Spring
 from mtc_planner.core.hamiltonian import HAVE_NUMBA
@@ -123,4 +123,9 @@ def warmup() -> float:
         problem = MovementProblem(arm=arm, duration=0.3, start=(0.05, 0.35),
                                   goal=(-0.05, 0.4), via=(0.02, 0.39))
         plan_min_torque_change(problem, backend='auto' if HAVE_NUMBA else 'numpy')
+    # A redundant arm with a free final posture compiles the general-n kernels and the
+    # free posture's terminal conditions.
+    problem = MovementProblem(arm=Arm(ArmParams.uno1989_with_hand()), duration=0.3,
+                              start_joints=(0.3, 1.2, 0.4), goal=(0.25, 0.5))
+    plan_min_torque_change(problem, backend='auto' if HAVE_NUMBA else 'numpy')
     return time.perf_counter() - t0
