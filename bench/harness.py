@@ -241,13 +241,13 @@ def four_link_params() -> ArmParams:
     """
     Return a four-link arm: :func:`three_link_params` and a light finger.
 
-    Finger link 0.08 m, 0.15 kg, centre of mass 0.04 m, 0.0004 kg m^2 about its joint,
-    viscosity 0.03 N m s/rad.
+    Finger link 0.08 m, 0.3 kg, centre of mass 0.04 m, 0.002 kg m^2 about its joint,
+    viscosity 0.05 N m s/rad.
     """
     three = three_link_params()
-    return ArmParams(mass=(*three.mass, 0.15), length=(*three.length, 0.08),
-                     com=(*three.com, 0.04), inertia=(*three.inertia, 0.0004),
-                     viscosity=(*three.viscosity, 0.03))
+    return ArmParams(mass=(*three.mass, 0.3), length=(*three.length, 0.08),
+                     com=(*three.com, 0.04), inertia=(*three.inertia, 0.002),
+                     viscosity=(*three.viscosity, 0.05))
 
 
 def three_link_problem(links: int = 3, duration: float = 1.0) -> MovementProblem:

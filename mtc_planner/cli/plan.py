@@ -155,8 +155,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def add_end_options(p: argparse.ArgumentParser) -> None:
     """
-    Add the movement's ends to ``p``: ``--start`` or ``--start-joints``, ``--goal`` or
-    ``--goal-joints`` (exactly one of each; argparse names both options when both are given).
+    Add the movement's ends to ``p``.
+
+    ``--start`` or ``--start-joints``, ``--goal`` or ``--goal-joints``: exactly one of each
+    (argparse names both options when both are given).
     """
     start = p.add_mutually_exclusive_group(required=True)
     start.add_argument('--start', nargs=2, type=_finite, metavar=('X', 'Y'),

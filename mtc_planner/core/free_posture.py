@@ -317,6 +317,7 @@ def posture_guess(arm: Arm, q0, hand, duration: float = 1.0) -> np.ndarray:
     Parameters
     ----------
     arm : Arm
+        The arm (n >= 3).
     q0 : array_like, shape (n,)
         Start posture, rad.
     hand : array_like, shape (2,)
@@ -385,6 +386,7 @@ def transversality(arm: Arm, y_final, t_final: float = 0.0, step: float = 1e-6) 
     Parameters
     ----------
     arm : Arm
+        The arm of the solution.
     y_final : array_like, shape (6n + 1,)
         Augmented state at t_f (e.g. ``result.nodes.y[-1]``).
     t_final : float

@@ -1581,7 +1581,7 @@ def _series_key(key) -> str:
 
 
 def _redundant(rep: Reproduction) -> FigureResult:
-    """The redundant arm's chosen final postures (:mod:`~mtc_planner.core.redundant_figure`)."""
+    """Return the redundant arm's figure (:mod:`~mtc_planner.core.redundant_figure`)."""
     numbers = redundant_figure.compute(quick=rep.settings.quick)
     columns = [('goal', 'hand goal (m)'), ('posture_deg', 'chosen final posture (deg)'),
                ('cost', 'C_T'), ('nit', 'iterations'), ('converged', 'converged'),
