@@ -168,3 +168,9 @@ def test_simulator_executes_the_profile():
     from bench import ros_bench
     out = ros_bench.simulator_speed(duration=0.3, repeats=1)
     assert out['correct'], out['runs']
+
+
+def test_scaling_row_of_the_free_posture_agrees_with_both_references():
+    row = solvers._free_posture_row(repeats=1, budget_s=0.1, with_casadi=True)
+    assert row['same_problem'] and row['path_diff_mm'] < 0.01
+    assert row['casadi']['same_problem'] and row['casadi']['path_diff_mm'] < 0.01
