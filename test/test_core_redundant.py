@@ -160,11 +160,19 @@ def test_two_link_hand_goal_outside_the_workspace_names_goal():
         MovementProblem(arm=Arm(), duration=1.0, start=(0.1, 0.4), goal=(0.0, 0.7))
 
 
-def test_paper_shooting_refuses_a_free_posture():
-    problem = MovementProblem(arm=_arm((0.0, 0.0)), duration=1.0, start_joints=Q0,
-                              goal=(0.2, 0.45))
-    with pytest.raises(ValueError, match='^goal: '):
-        plan_min_torque_change(problem, method='shooting')
+def test_paper_shooting_chooses_the_same_posture():
+    # The paper's single shooting needs slow distal dynamics (the light hand's 27 /s make
+    # its sensitivities overflow over 1 s): a heavy 0.2 m hand, gamma = 0.4 from alpha = 0.
+    arm = Arm(ArmParams(mass=(0.9, 1.1, 1.0), length=(0.25, 0.35, 0.2),
+                        com=(0.11, 0.15, 0.1), inertia=(0.065, 0.1, 0.04),
+                        viscosity=(0.08, 0.08, 0.08)))
+    problem = MovementProblem(arm=arm, duration=1.0, start_joints=Q0, goal=(0.2, 0.5))
+    fast = plan_min_torque_change(problem)
+    paper = plan_min_torque_change(problem, method='shooting', record_paths=False)
+    assert fast.success and paper.success, paper.message
+    np.testing.assert_allclose(paper.joint_positions[-1], fast.joint_positions[-1], atol=1e-6)
+    assert abs(paper.cost_torque_change / fast.cost_torque_change - 1.0) < 1e-6
+    assert np.max(np.abs(transversality(arm, paper.nodes.y[-1], 1.0))) < 1e-6
 
 
 def test_numpy_backend_chooses_the_same_posture(solved):

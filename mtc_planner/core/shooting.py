@@ -18,6 +18,11 @@ The integration is classical RK4 at the sampling period (1 ms by default), so th
 step is an output sample; eps is the paper's single positive perturbation of every
 component of alpha. Point-to-point movements only: the paper computes its via-point
 movements (Fig. 5) without describing the extension; use the 'msn' method for them.
+
+A free final posture (a hand goal on a redundant arm, ``docs/redundant_arm.md``) replaces E by
+minus the 3n + 2 terminal conditions of :func:`~mtc_planner.core.free_posture.terminal_residual`
+and updates the hand multiplier mu (from 0) beside alpha in the same step; its derivative in
+mu is in closed form.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ import warnings
 
 import numpy as np
 
+from mtc_planner.core.free_posture import terminal_residual
 from mtc_planner.core.hamiltonian import idx, make_kernels, state_size
 from mtc_planner.core.problem import MovementProblem
 from mtc_planner.core.result import NodeTrajectory, Status, TorqueChangeResult
@@ -80,9 +86,6 @@ class PaperShooting:
         if problem.n_via:
             raise ValueError("method 'shooting' (the paper's scheme) plans point-to-point "
                              "movements; use method 'msn' for via points")
-        if problem.free_goal:
-            raise ValueError("goal: method 'shooting' (the paper's scheme) needs a fixed goal "
-                             "posture; use method 'msn' for a free final posture")
         if not (np.isfinite(gamma) and 0.0 < gamma <= 1.0):
             raise ValueError(f'gamma must satisfy 0 < gamma <= 1, got {gamma!r}')
         if not (np.isfinite(epsilon) and epsilon > 0.0):
@@ -110,6 +113,9 @@ class PaperShooting:
         self.alpha0 = alpha
         self.tableau = TABLEAUS[integrator]
         self.kernels = make_kernels(problem.arm, backend)
+        if problem.free_goal and not self.kernels.model.linear:
+            raise ValueError('goal: a free final posture supports gravity and a Spring hand '
+                             f'force only, not {type(self.kernels.model.force).__name__}')
         self.tol = float(tol)
         self.maxiter = int(maxiter)
         self.record_paths = bool(record_paths)
@@ -123,6 +129,30 @@ class PaperShooting:
         torque = max(mass * dq / prob.duration ** 2, float(np.max(np.abs(prob.x0[idx.z(n)]))),
                      float(np.max(np.abs(prob.xf[idx.z(n)]))))
         return np.concatenate([np.ones(n), np.full(n, dq / prob.duration), np.full(n, torque)])
+
+    def _errors(self, ends, mu, scale):
+        """
+        Return E (B, r) at the shot ends (B, 6n + 1), its derivative in mu and its scale.
+
+        A fixed goal: E = X_f - X(t_f) (r = 3n; no mu). A free final posture: minus the
+        terminal conditions of :func:`~mtc_planner.core.free_posture.terminal_residual`
+        (r = 3n + 2), whose last n rows (transversality) are scaled by the costate's size.
+        """
+        prob, n = self.problem, self.problem.n
+        if not prob.free_goal:
+            return prob.xf - ends[:, idx.x(n)], np.zeros((3 * n, 0)), scale
+        model = self.kernels.model
+        rows = 3 * n + 2
+        res = np.empty((ends.shape[0], rows))
+        jac = np.empty((rows, 6 * n + 2))
+        hand = np.ascontiguousarray(prob.hand_goal, dtype=float)
+        for b in range(ends.shape[0]):
+            terminal_residual(np.ascontiguousarray(ends[b]), mu, hand, n, model.packed,
+                              model.has_force, b == 0, res[b], jac)
+        length = float(np.max(prob.arm.effective_params.length))
+        costate = max(float(np.max(np.abs(ends[0, idx.psi_theta(n)]))), scale[-1])
+        free_scale = np.concatenate([[length, length], scale[n:], np.full(n, costate)])
+        return -res, -jac[:, 6 * n:], free_scale
 
     def _shoot(self, alphas, record=False):
         """Integrate from X_0 with each initial costate in ``alphas`` (B, 3n)."""
@@ -140,6 +170,8 @@ class PaperShooting:
         self.kernels.nrhs = 0
         scale = self._scale()
         alpha = self.alpha0.copy()
+        # The hand multiplier of a free final posture (docs/redundant_arm.md), from zero.
+        mu = np.zeros(2 if prob.free_goal else 0)
         eye = self.epsilon * np.eye(3 * n)
         history = []
         status, message, nit = Status.MAXITER, f'iteration limit {self.maxiter} reached', 0
@@ -151,10 +183,10 @@ class PaperShooting:
                 ends = np.vstack([ends, self._shoot(batch[1:])])
             else:
                 ends = self._shoot(batch)
-            err = prob.xf - ends[:, idx.x(n)]
+            err, d_mu, err_scale = self._errors(ends, mu, scale)
             e_alpha = err[0]
-            scaled = float(np.max(np.abs(e_alpha) / scale)) if np.all(np.isfinite(e_alpha)) \
-                else np.inf
+            scaled = float(np.max(np.abs(e_alpha) / err_scale)) \
+                if np.all(np.isfinite(e_alpha)) else np.inf
             entry = {'alpha': alpha.copy(), 'error': e_alpha.copy(),
                      'error_norm': float(np.linalg.norm(e_alpha)), 'scaled_error': scaled,
                      'cost': float(ends[0, idx.cost(n)])}
@@ -176,7 +208,10 @@ class PaperShooting:
                 break
             sens = (err[1:] - e_alpha).T / self.epsilon            # S(alpha, eps), eq. 5.10
             try:
-                alpha = alpha - self.gamma * np.linalg.solve(sens, e_alpha)   # eq. 5.11
+                # eq. 5.11, with mu beside alpha for a free final posture.
+                delta = self.gamma * np.linalg.solve(np.hstack([sens, d_mu]), e_alpha)
+                alpha = alpha - delta[:3 * n]
+                mu = mu - delta[3 * n:]
             except np.linalg.LinAlgError:
                 status, message = Status.SINGULAR, f'S is singular at iteration {nit}'
                 break
