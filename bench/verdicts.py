@@ -13,7 +13,7 @@ from __future__ import annotations
 
 __all__ = ['evaluate', 'project_row', 'FREE_TARGET_MS', 'OTHER_TARGET_MS', 'NUMPY_TARGET_MS',
            'CASADI_FACTOR', 'MINJERK_RATE', 'NODE_P50_MS', 'SIM_FACTOR', 'LEARN_WALL_S',
-           'FIRST_COMPILE_FACTOR']
+           'FIRST_COMPILE_FACTOR', 'REDUNDANT_TARGET_MS', 'REDUNDANT_FACTOR']
 
 FREE_TARGET_MS = 0.5        # free point-to-point solve, numba, at 0.01 mm
 CASADI_FACTOR = 100.0       # ... and this many times faster than CasADi/IPOPT's solve alone
@@ -27,6 +27,8 @@ LEARN_WALL_S = 10.0         # learning controller converged within
 # compilation (numba compiles in seconds).
 FIRST_COMPILE_FACTOR = 10.0
 ACCURACY_MM = 0.01
+REDUNDANT_TARGET_MS = 2.0   # issue 17: three-link hand goal, posture free
+REDUNDANT_FACTOR = 4.0      # ... and within this factor of the two-link joint movement
 
 
 def project_row(rows, movement: str, method: str = 'msn'):
@@ -116,7 +118,23 @@ def _solver_targets(res) -> list:
                     worst, met, f'slowest: {worst_key}; ' + _solver_limit(
                         project_row(rows, worst_key)) if worst_key else 'no measurement',
                     'ms'))
+    out += _redundant_targets(numba.get('scaling', []))
     return out
+
+
+def _redundant_targets(scaling) -> list:
+    """Issue 17: the three-link hand goal (posture free) against the two-link joint solve."""
+    three = next((r for r in scaling if r.get('axis') == 'links, posture free'), None)
+    two = next((r for r in scaling if r.get('axis') == 'links' and r.get('value') == 2), None)
+    t3, t2 = _median(three), _median(two)
+    ratio = None if t3 is None or t2 is None else t3 / t2
+    limit = _solver_limit(three)
+    return [_row(f'three-link free-posture solve <= {REDUNDANT_TARGET_MS} ms', t3,
+                 None if t3 is None else bool(t3 <= REDUNDANT_TARGET_MS), limit, 'ms'),
+            _row(f'three-link free-posture solve <= {REDUNDANT_FACTOR:g} x the two-link solve',
+                 ratio, None if ratio is None else bool(ratio <= REDUNDANT_FACTOR),
+                 f'{t3:.2f} ms against {t2:.2f} ms; {limit}' if ratio else 'no measurement',
+                 'x')]
 
 
 def evaluate(res: dict) -> list:
