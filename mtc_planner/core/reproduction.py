@@ -1594,7 +1594,7 @@ def _redundant(rep: Reproduction) -> FigureResult:
     return FigureResult('redundant', UNO, 'Discussion (open question)',
                         'The redundant arm: the final posture chosen by minimum torque change',
                         {}, numbers, Table(columns, redundant_figure.table_rows(numbers)),
-                        [Claim(UNO, 'Discussion', c, n, h, note)
+                        [Claim(UNO, 'Discussion', c, n, holds=h, note=note)
                          for c, n, h, note in redundant_figure.claims(numbers)],
                         remark=remark)
 
