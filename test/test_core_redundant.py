@@ -16,15 +16,18 @@ import numpy as np
 import pytest
 
 from mtc_planner.core.arm import Arm, ArmParams
-from mtc_planner.core.free_posture import tangent_basis, transversality
+from mtc_planner.core.free_posture import (manifold_gradient, onto_goal, tangent_basis,
+                                           transversality)
 from mtc_planner.core.mtc import plan_min_torque_change
 from mtc_planner.core.problem import MovementProblem
 
 Q0 = (0.3, 1.2, 0.4)
 # (gravity m/s^2, hand goal m): a fan of goals in the horizontal plane and under gravity
 # (vertical plane, Y up) on the three-link arm, 1 s from Q0.
+# (0.1, 0.5) needs the descent over the posture manifold (core/continuation.py).
 MOVEMENTS = [((0.0, 0.0), (0.2, 0.45)), ((0.0, 0.0), (0.1, 0.35)),
-             ((0.0, 0.0), (-0.1, 0.5)), ((0.0, -9.81), (0.2, 0.45))]
+             ((0.0, 0.0), (-0.1, 0.5)), ((0.0, -9.81), (0.2, 0.45)),
+             ((0.0, 0.0), (0.1, 0.5))]
 # Turns of the last link away from the chosen posture, rad.
 TURNS = (-0.05, -0.01, 0.01, 0.05)
 
@@ -195,3 +198,18 @@ def test_casadi_collocation_with_the_posture_free_agrees(solved):
     np.testing.assert_allclose(col.joint_positions[-1], res.nodes.y[-1, :3], atol=1e-5)
     assert abs(col.cost_torque_change - res.cost_torque_change) < 1e-4 * \
         res.cost_torque_change
+
+
+def test_manifold_gradient_is_the_slope_of_the_fixed_posture_cost():
+    # Central differences of C_T over fixed postures along the manifold's tangent.
+    arm = _arm((0.0, -9.81))
+    hand = np.array([0.1, 0.5])
+    q = MovementProblem(arm=arm, duration=1.0, start_joints=Q0, goal=hand).qf
+    grad = manifold_gradient(arm, _fixed(arm, q).nodes.y[-1], 1.0)
+    tangent = tangent_basis(arm, q)[:, 0]
+    e = 1e-3
+    costs = [_fixed(arm, onto_goal(arm, q + s * e * tangent, hand)).cost_torque_change
+             for s in (1.0, -1.0)]
+    slope = (costs[0] - costs[1]) / (2.0 * e)
+    assert abs(grad @ tangent) > 0.05
+    assert abs(slope - grad @ tangent) <= 1e-3 * abs(slope)

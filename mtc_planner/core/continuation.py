@@ -24,7 +24,10 @@ and the holding torques at the goal (gravity, spring) follow it. Movements with 
 are not continued (their passage times and multipliers would need a path of their own).
 A free final posture (a hand goal on a redundant arm) is continued to its starting guess
 ``problem.qf`` held fixed, and then released: the last solve is the free problem started
-from the solution of the last member, or of the one before if that fails (up to three).
+from the solution of the last member, or of the one before if that fails (up to three);
+failing that, the fixed posture first descends C_T over the goal's posture manifold
+(the gradient is the transversality residual of the fixed solution) and is released after
+each step.
 """
 
 from __future__ import annotations
@@ -33,6 +36,9 @@ import time
 from typing import Callable
 import warnings
 
+import numpy as np
+
+from mtc_planner.core.free_posture import manifold_gradient, onto_goal
 from mtc_planner.core.problem import MovementProblem
 from mtc_planner.core.result import Status, TorqueChangeResult
 
@@ -48,6 +54,10 @@ MIN_STEP = 1.0 / 256.0
 MAX_SOLVES = 40
 # Members from which the free final posture is released, at most (the last ones first).
 _FREE_STARTS = 3
+# A free posture still not released is moved down the C_T gradient over its manifold: the
+# first step's largest joint change (rad), and at most this many steps.
+DESCENT_STEP = 0.05
+DESCENT_ITER = 8
 # Statuses worth a continuation: the iteration stalled or blew up. An exhausted iteration
 # limit is the caller's budget and is reported as it is.
 _CONTINUABLE = (Status.LINE_SEARCH, Status.SINGULAR, Status.DIVERGED)
@@ -61,6 +71,54 @@ def _member(problem: MovementProblem, lam: float) -> MovementProblem:
                            start_joints=problem.q0,
                            goal_joints=problem.q0 + lam * (problem.qf - problem.q0),
                            dt=problem.dt)
+
+
+def _descend(problem: MovementProblem, fixed: TorqueChangeResult, solve, record):
+    """
+    Release a free final posture after a descent of C_T over the posture manifold.
+
+    From the fixed-posture solution ``fixed``: steps along minus
+    :func:`~mtc_planner.core.free_posture.manifold_gradient` (first of
+    :data:`DESCENT_STEP` rad, then Barzilai-Borwein lengths, halved until C_T falls), each
+    posture solved fixed from the previous solution, and after every accepted step a release
+    of the posture. Returns the free solution or None, and the (iterations, evaluations) of
+    all its solves; ``record`` gets every solve.
+    """
+    counts = [0, 0]
+
+    def run(member, initial, **entry):
+        out = solve(member, initial)
+        counts[0] += int(out.nit)
+        counts[1] += int(out.nfev)
+        record.append({'fraction': 1.0, 'success': bool(out.success), 'nit': int(out.nit),
+                       **entry})
+        return out
+
+    arm, hand, t_f = problem.arm, problem.hand_goal, problem.duration
+    res = fixed
+    q = res.nodes.y[-1, :problem.n].copy()
+    grad = manifold_gradient(arm, res.nodes.y[-1], t_f)
+    length = DESCENT_STEP / max(float(np.max(np.abs(grad))), 1e-300)
+    for _ in range(DESCENT_ITER):
+        for _ in range(4):
+            q_new = onto_goal(arm, q - length * grad, hand)
+            member = MovementProblem(arm=arm, duration=t_f, start_joints=problem.q0,
+                                     goal_joints=q_new, dt=problem.dt)
+            trial = run(member, res, descent=True)
+            if trial.success and trial.cost_torque_change < res.cost_torque_change:
+                break
+            length *= 0.5
+        else:
+            return None, counts
+        new_grad = manifold_gradient(arm, trial.nodes.y[-1], t_f)
+        step, change = q_new - q, new_grad - grad
+        curvature = float(step @ change)
+        length = float(step @ step) / curvature if curvature > 0.0 else 2.0 * length
+        q, grad, res = q_new, new_grad, trial
+        free = run(problem, res, free=True)
+        if free.success:
+            return free, counts
+    return None, counts
 
 
 def continue_on_goal(problem: MovementProblem, failed: TorqueChangeResult,
@@ -125,6 +183,9 @@ def continue_on_goal(problem: MovementProblem, failed: TorqueChangeResult,
                 if res.success:
                     final = res
                     break
+            if final is None and done >= 1.0:
+                final, counts = _descend(problem, solved[-1], solve, record)
+                nit, nfev = nit + counts[0], nfev + counts[1]
     solve_time = float(failed.solve_time) + time.perf_counter() - t0
     if final is None:
         out = failed

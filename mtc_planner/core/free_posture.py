@@ -34,7 +34,7 @@ from mtc_planner.core import hamiltonian
 from mtc_planner.core.arm import Arm
 
 __all__ = ['posture_candidates', 'posture_guess', 'terminal_residual', 'tangent_basis',
-           'transversality']
+           'transversality', 'manifold_gradient', 'onto_goal']
 
 # Relative central-difference step of the transversality row's derivative in theta (rad).
 _FD_STEP = 1e-6
@@ -343,6 +343,11 @@ def posture_guess(arm: Arm, q0, hand, duration: float = 1.0) -> np.ndarray:
     return cand[int(np.argmin(_proxy_cost(arm, q0, cand, duration)))]
 
 
+def onto_goal(arm: Arm, q, hand) -> np.ndarray:
+    """Return a posture near ``q`` (shape (n,), rad) with the hand at ``hand`` (m)."""
+    return _reach_newton(arm, q, hand)
+
+
 def _reach_newton(arm: Arm, q0, hand) -> np.ndarray:
     """
     Return a posture near ``q0`` that puts the hand at ``hand``.
@@ -410,3 +415,16 @@ def transversality(arm: Arm, y_final, t_final: float = 0.0, step: float = 1e-6) 
         gmat[:, m] = (arm.holding_torque(q + dq, t_final)
                       - arm.holding_torque(q - dq, t_final)) / (2.0 * step)
     return tangent_basis(arm, q).T @ (psi_theta + gmat.T @ psi_z)
+
+
+def manifold_gradient(arm: Arm, y_final, t_final: float = 0.0) -> np.ndarray:
+    """
+    Return the gradient of the fixed-posture C_T over the goal's posture manifold, (n,).
+
+    With the final posture held fixed, the costate at t_f is the sensitivity of the optimal
+    C_T to the final state, so along the manifold (dtheta = N a, dz = G dtheta) the C_T of
+    the fixed-posture optimum changes at N N^T (psi_theta + G^T psi_z) per radian
+    (:func:`transversality` in joint space; checked by finite differences in the tests).
+    """
+    y = np.asarray(y_final, dtype=float)
+    return tangent_basis(arm, y[:arm.n]) @ transversality(arm, y, t_final)
