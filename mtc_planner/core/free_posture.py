@@ -33,7 +33,7 @@ import numpy as np
 from mtc_planner.core import hamiltonian
 from mtc_planner.core.arm import Arm
 
-__all__ = ['posture_candidates', 'posture_guess', 'terminal_residual', 'tangent_basis',
+__all__ = ['posture_candidates', 'last_link_postures', 'posture_guess', 'terminal_residual', 'tangent_basis',
            'transversality', 'manifold_gradient', 'onto_goal']
 
 # Relative central-difference step of the transversality row's derivative in theta (rad).
@@ -242,18 +242,27 @@ def posture_candidates(arm: Arm, q0, hand, count: int = _CANDIDATES) -> np.ndarr
         Joint angles, rad (M <= 2 count; unreachable wrist points are left out).
 
     """
+    out = [q for phi in 2.0 * np.pi * np.arange(count) / count
+           for q in last_link_postures(arm, q0, hand, phi)]
+    return np.array(out).reshape(-1, arm.n)
+
+
+def last_link_postures(arm: Arm, q0, hand, phi: float) -> list:
+    """
+    Return the postures (each (n,), rad) with the hand at ``hand`` and the last link at phi.
+
+    phi is the last link's absolute angle, rad; the first n - 1 links reach the wrist point
+    (both elbow branches for three links); angles unwrapped to the nearest of ``q0``.
+    """
     q0 = np.asarray(q0, dtype=float)
     hand = np.asarray(hand, dtype=float)
-    n = arm.n
     length = arm.effective_params.length
+    wrist = hand - length[-1] * np.array([np.cos(phi), np.sin(phi)])
     out = []
-    for phi in 2.0 * np.pi * np.arange(count) / count:
-        wrist = hand - length[-1] * np.array([np.cos(phi), np.sin(phi)])
-        for q in _reach_proximal(arm, q0, wrist):
-            last = phi - float(np.sum(q))
-            q = np.append(q, last)
-            out.append(q0 + np.angle(np.exp(1j * (q - q0))))
-    return np.array(out).reshape(-1, n)
+    for q in _reach_proximal(arm, q0, wrist):
+        q = np.append(q, phi - float(np.sum(q)))
+        out.append(q0 + np.angle(np.exp(1j * (q - q0))))
+    return out
 
 
 def _reach_proximal(arm: Arm, q0, wrist):

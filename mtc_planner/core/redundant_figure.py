@@ -20,7 +20,7 @@ import warnings
 import numpy as np
 
 from mtc_planner.core.arm import Arm, ArmParams
-from mtc_planner.core.free_posture import transversality
+from mtc_planner.core.free_posture import last_link_postures, transversality
 from mtc_planner.core.mtc import plan_min_torque_change
 from mtc_planner.core.problem import MovementProblem
 
@@ -53,17 +53,12 @@ def _solve(problem):
         return plan_min_torque_change(problem)
 
 
-def _posture_at(arm: Arm, hand, phi: float, elbow_positive: bool):
-    """Return the posture with the hand at ``hand`` and the last link at angle phi, or None."""
-    eff = arm.params
-    two = Arm(ArmParams(mass=eff.mass[:2], length=eff.length[:2], com=eff.com[:2],
-                        inertia=eff.inertia[:2], viscosity=eff.viscosity[:2]))
-    wrist = np.asarray(hand) - eff.length[2] * np.array([np.cos(phi), np.sin(phi)])
-    try:
-        q12 = two.inverse_kinematics(wrist, elbow='positive' if elbow_positive else 'negative')
-    except ValueError:
-        return None
-    return np.append(q12, phi - q12.sum())
+def _posture_at(arm: Arm, hand, phi: float, q_near):
+    """Return the posture with the hand at ``hand``, the last link at phi, q_near's elbow."""
+    for q in last_link_postures(arm, q_near, hand, phi):
+        if (q[1] > 0) == (q_near[1] > 0):
+            return q
+    return None
 
 
 def compute(quick: bool = False) -> dict:
@@ -99,10 +94,9 @@ def compute(quick: bool = False) -> dict:
     offsets = np.sort(_SWEEP_QUICK if quick else _SWEEP)
     costs = np.full(offsets.size, np.nan)
     for k, d in enumerate(offsets):
-        q = _posture_at(arm, SWEEP_GOAL, phi_star + d, q_star[1] > 0)
+        q = _posture_at(arm, SWEEP_GOAL, phi_star + d, q_star)
         if q is None:
             continue
-        q = q_star + np.angle(np.exp(1j * (q - q_star)))
         res = _solve(MovementProblem(arm=arm, duration=DURATION, start_joints=START,
                                      goal_joints=q))
         if res.success:
