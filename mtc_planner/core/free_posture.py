@@ -33,8 +33,8 @@ import numpy as np
 from mtc_planner.core import hamiltonian
 from mtc_planner.core.arm import Arm
 
-__all__ = ['posture_candidates', 'last_link_postures', 'posture_guess', 'terminal_residual', 'tangent_basis',
-           'transversality', 'manifold_gradient', 'onto_goal']
+__all__ = ['posture_candidates', 'last_link_postures', 'posture_guess', 'terminal_residual',
+           'tangent_basis', 'transversality', 'manifold_gradient', 'onto_goal']
 
 # Relative central-difference step of the transversality row's derivative in theta (rad).
 _FD_STEP = 1e-6
