@@ -276,7 +276,7 @@ def test_a_hand_goal_on_a_three_link_arm_leaves_the_posture_free():
                                            'start_state.position'),
                                           ({'goal_joints': [1.0, math.nan]}, 'goal_joints')])
 def test_joint_ends_of_the_wrong_length_name_the_field(fields, name):
-    with pytest.raises(convert.RequestError, match=f'^{name} must be 2 finite') as info:
+    with pytest.raises(convert.RequestError, match=f'^{name} must ') as info:
         convert.plan_spec_from_request(_request(**fields), DEFAULTS)
     assert info.value.status == convert.STATUS_INVALID_REQUEST
 

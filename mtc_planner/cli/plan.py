@@ -32,6 +32,10 @@ Examples
         --elbow negative --repeat 20                           (one line)
     mtc-plan --arm three_link.yaml --start-joints 0.3 1.2 0.4 --goal 0.25 0.3
         --duration 1.0                                         (one line)
+    mtc-plan --start-state 0.3 1.6 1.5 -0.9 0.4 -0.2 --goal -0.05 0.30 --duration 0.45
+
+``--start-state`` starts from a moving arm (joint angles, velocities and torques) instead of
+a hand position at rest; the movement ends at rest at the goal.
 
 """
 
@@ -61,8 +65,10 @@ EXIT_USAGE = 2
 EXIT_NOT_CONVERGED = 3
 
 # Problem fields and arm settings, mapped to the option that sets them (for error messages).
-_FIELD_OPTIONS = {'start': '--start', 'goal': '--goal', 'start_joints': '--start-joints',
-                  'goal_joints': '--goal-joints', 'via': '--via', 'duration': '--duration',
+_FIELD_OPTIONS = {'start': '--start', 'state': '--start-state', 'start_joints': '--start-joints',
+                  'start_velocity': '--start-state', 'start_torque': '--start-state',
+                  'goal': '--goal', 'goal_joints': '--goal-joints', 'via': '--via',
+                  'duration': '--duration',
                   'dt': '--dt', 'elbow': '--elbow', 'stiffness': '--spring-k',
                   'anchor': '--spring-anchor', 'gravity': '--gravity',
                   'payload_mass': '--payload'}
@@ -137,8 +143,9 @@ def build_parser() -> argparse.ArgumentParser:
                    metavar=('GX', 'GY'), help='gravity in the plane, m/s^2 (default 0 0)')
     p.add_argument('--payload', type=_non_negative, default=0.0, metavar='KG',
                    help='mass held in the hand, kg')
-    p.add_argument('--elbow', choices=('positive', 'negative'), default='positive',
-                   help='inverse-kinematics branch (default positive: 0 < theta2 < pi)')
+    p.add_argument('--elbow', choices=('positive', 'negative'),
+                   help='inverse-kinematics branch (default positive: 0 < theta2 < pi; with '
+                        "--start-state the state's own)")
     p.add_argument('--arm', metavar='PARAMS.yaml', help='arm parameters (default Table 1)')
     p.add_argument('--dt', type=_positive, default=1e-3, metavar='S',
                    help='sampling period of the output, s (default 0.001)')
@@ -157,14 +164,19 @@ def add_end_options(p: argparse.ArgumentParser) -> None:
     """
     Add the movement's ends to ``p``.
 
-    ``--start`` or ``--start-joints``, ``--goal`` or ``--goal-joints``: exactly one of each
-    (argparse names both options when both are given).
+    ``--start``, ``--start-joints`` or ``--start-state``; ``--goal`` or ``--goal-joints``: one
+    of each (argparse names both of --start and --start-joints, or of the goals, when both are
+    given; :func:`start_error` checks the rest).
     """
-    start = p.add_mutually_exclusive_group(required=True)
+    start = p.add_mutually_exclusive_group()
     start.add_argument('--start', nargs=2, type=_finite, metavar=('X', 'Y'),
-                       help='start hand position, m (two-link arms)')
+                       help='start hand position at rest, m (two-link arms)')
     start.add_argument('--start-joints', nargs='+', type=_finite, metavar='Q',
-                       help='start joint angles, rad (one per link)')
+                       help='start joint angles at rest, rad (one per link)')
+    p.add_argument('--start-state', nargs='+', type=_finite, metavar='V',
+                   help='start from a moving arm: Q1 Q2 W1 W2 Z1 Z2, joint angles (rad), '
+                        'velocities (rad/s) and torques (N m); 3n numbers for an n-link '
+                        '--arm (instead of --start or --start-joints)')
     goal = p.add_mutually_exclusive_group(required=True)
     goal.add_argument('--goal', nargs=2, type=_finite, metavar=('X', 'Y'),
                       help='goal hand position, m (on an arm of more than two links the '
@@ -193,6 +205,25 @@ def _option_for(message: str) -> str:
     return _FIELD_OPTIONS.get(first, '--start/--goal/--via')
 
 
+def start_error(args, n: int):
+    """
+    Return why the start options are wrong, or None.
+
+    One of --start, --start-joints and --start-state (3n numbers for an n-link arm) must be given;
+    the message names the option.
+    """
+    for option, value in (('--start', args.start), ('--start-joints', args.start_joints)):
+        if value is not None and args.start_state is not None:
+            return f'argument --start-state: give either {option} or --start-state, not both'
+    if args.start is None and args.start_state is None and args.start_joints is None:
+        return ('argument --start: one of --start (X Y), --start-joints (Q...) and '
+                '--start-state (Q1 Q2 W1 W2 Z1 Z2) is required')
+    if args.start_state is not None and len(args.start_state) != 3 * n:
+        return (f'argument --start-state: expected {3 * n} numbers (angles, velocities, '
+                f'torques of {n} joints), got {len(args.start_state)}')
+    return None
+
+
 def _problem(args) -> MovementProblem:
     """Build the movement problem from parsed arguments, or raise _UsageError."""
     if (args.spring_k is None) != (args.spring_anchor is None):
@@ -201,10 +232,18 @@ def _problem(args) -> MovementProblem:
     try:
         force = Spring(args.spring_k, args.spring_anchor) if args.spring_k else None
         arm = Arm(params, gravity=args.gravity, payload_mass=args.payload, hand_force=force)
+        error = start_error(args, arm.n)
+        if error:
+            raise _UsageError(error)
+        if args.start_state is not None:
+            return MovementProblem.from_state(arm, args.start_state, duration=args.duration,
+                                              goal=args.goal, goal_joints=args.goal_joints,
+                                              via=args.via or None,
+                                              elbow=args.elbow, dt=args.dt)
         return MovementProblem(arm=arm, duration=args.duration, start=args.start,
                                goal=args.goal, start_joints=args.start_joints,
                                goal_joints=args.goal_joints, via=args.via or None,
-                               elbow=args.elbow, dt=args.dt)
+                               elbow=args.elbow or 'positive', dt=args.dt)
     except ValueError as exc:
         raise _UsageError(f'argument {_option_for(str(exc))}: {exc}') from None
 
@@ -335,6 +374,8 @@ def main(argv=None) -> int:
                 except ValueError as exc:
                     if args.method is not None and 'method' in str(exc):
                         raise _UsageError(f'argument --method: {exc}') from None
+                    if 'elbow' in str(exc):
+                        raise _UsageError(f'argument --elbow: {exc}') from None
                     raise _UsageError(f'argument --model: {exc}') from None
                 results.append(res)
                 times.append(res.solve_time)

@@ -36,7 +36,7 @@ import numpy as np
 
 from mtc_planner.core.arm import Arm, ArmParams
 from mtc_planner.core.forces import Spring
-from mtc_planner.core.problem import MovementProblem
+from mtc_planner.core.problem import MovementProblem, posture_elbow
 from mtc_planner.ros.cdr import ENCAPSULATION, CdrError, CdrReader, CdrWriter, Field
 
 __all__ = [
@@ -241,9 +241,44 @@ def _check_reachable(name, point, arm):
             f'{r:.6g} m from the shoulder is outside the workspace [{rmin:.6g}, {rmax:.6g}] m')
 
 
-def plan_spec_from_request(msg, defaults, start_joints=None):
+def _joint_array(name, values, n, optional=True):
+    """Return a request's per-joint array (n,), None when empty and optional, or raise."""
+    arr = np.asarray(list(values), dtype=float)
+    if arr.size == 0 and optional:
+        return None
+    if arr.shape != (n,):
+        raise _invalid(f'{name} must have {n} values (one per joint), got {arr.size}')
+    if not np.all(np.isfinite(arr)):
+        raise _invalid(f'{name} must be finite, got {arr.tolist()}')
+    return arr
+
+
+def _start_state(msg, n):
+    """
+    Return the request's ``start_state`` as (q, qd or None, z or None), or None if unused.
+
+    An empty ``position`` means the start is the hand point ``start`` at rest; then velocity
+    and effort must be empty too. Empty velocity: at rest; empty effort: the holding torque.
+    """
+    state = getattr(msg, 'start_state', None)
+    if state is None:
+        return None
+    q = _joint_array('start_state.position', state.position, n)
+    if q is None:
+        for name in ('velocity', 'effort'):
+            if len(getattr(state, name)):
+                raise _invalid(f'start_state.{name} is given without start_state.position')
+        return None
+    return (q, _joint_array('start_state.velocity', state.velocity, n),
+            _joint_array('start_state.effort', state.effort, n))
+
+
+def plan_spec_from_request(msg, defaults, start_joints=None, start_state=None):
     """
     Check a PlanRequest and build the movement problem it asks for.
+
+    A request's non-empty ``goal_joints`` (rad) replaces its ``goal``; with a hand goal on an
+    arm of more than two links the final posture is free (chosen by the criterion).
 
     Parameters
     ----------
@@ -252,10 +287,15 @@ def plan_spec_from_request(msg, defaults, start_joints=None):
     defaults : PlannerDefaults
         Values for the fields the request leaves empty, and the limits.
     start_joints : array_like, shape (n,), optional
-        Start from these joint angles (rad) instead of the request's ``start`` hand position
-        or ``start_state.position`` (the planner's ``goal`` topic plans from the arm's
-        current posture). A request's non-empty ``goal_joints`` (rad) replaces ``goal``;
-        with a hand goal on an arm of more than two links the final posture is free.
+        Start from these joint angles (rad) at rest instead of the request's ``start`` hand
+        position (the planner's ``goal`` topic plans from the arm's current posture); it
+        takes precedence over ``start_state``. Otherwise a request whose
+        ``start_state.position`` is not empty starts from that moving state (velocity empty:
+        zero; effort empty: the holding torque; elbow empty: the posture's branch).
+    start_state : array_like, shape (3n,), optional
+        Start from this arm state (q rad, qd rad/s, z N m), e.g. the state a node predicts
+        at a hand-over time; it takes precedence over ``start_joints`` and over the
+        request's ``start`` and ``start_state``.
 
     Returns
     -------
@@ -268,7 +308,8 @@ def plan_spec_from_request(msg, defaults, start_joints=None):
         a non-positive or too long duration, a bad sample period, an unknown model or elbow,
         bad arm parameters, a negative spring stiffness or payload, coinciding points) and
         ``STATUS_UNREACHABLE`` for a start, goal or via point outside the workspace; the
-        message names the field.
+        message names the field (``start_state.velocity`` for a wrong length or NaN there,
+        and so on).
 
     """
     model = msg.model or defaults.model
@@ -298,14 +339,13 @@ def plan_spec_from_request(msg, defaults, start_joints=None):
     if samples > defaults.max_samples:
         raise _invalid(f'sample_period {dt} s would make {samples:.3g} samples over '
                        f'{duration} s (at most {defaults.max_samples})')
-    # Ends given in joints: goal_joints instead of goal, start_state.position instead of start.
+    # A goal in joints (goal_joints) instead of the hand position goal.
     goal_q = np.asarray(getattr(msg, 'goal_joints', ()), dtype=float)
     goal = _plane('goal', msg.goal) if goal_q.size == 0 else None
     state = getattr(msg, 'start_state', None)
-    start_q = np.asarray(state.position if state is not None else (), dtype=float)
-    if start_joints is None and start_q.size:
-        start_joints = start_q
-    start = None if start_joints is not None else _plane('start', msg.start)
+    from_state = start_state is not None or (
+        start_joints is None and state is not None and len(state.position) > 0)
+    start = None if start_joints is not None or from_state else _plane('start', msg.start)
     via = [_plane(f'via_points[{k}]', p) for k, p in enumerate(msg.via_points)]
     stiffness = _finite_number('spring_stiffness', msg.spring_stiffness)
     if stiffness < 0.0:
@@ -324,13 +364,23 @@ def plan_spec_from_request(msg, defaults, start_joints=None):
     if payload > MAX_PAYLOAD:
         raise _invalid(f'payload_mass must be at most {MAX_PAYLOAD:g} kg, got {payload} kg')
     params = _arm_params(msg.arm, defaults.params)
+    if start_state is not None:
+        given = np.asarray(start_state, dtype=float).ravel()
+        n = params.n
+        if given.shape != (3 * n,) or not np.all(np.isfinite(given)):
+            raise _invalid(f'the start state must be {3 * n} finite values (q, qd, z), got '
+                           f'{given.tolist()}')
+        moving = (given[:n], given[n:2 * n], given[2 * n:])
+        start_joints = None
+    else:
+        moving = None if start_joints is not None else _start_state(msg, params.n)
+    if moving is not None:
+        elbow = msg.elbow or posture_elbow(moving[0])
     arm = Arm(params, gravity=gravity, payload_mass=payload,
               hand_force=Spring(stiffness, anchor) if stiffness > 0.0 else None)
-    for name, q in (('start_state.position', start_q if start_q.size else None),
-                    ('goal_joints', goal_q if goal_q.size else None)):
-        if q is not None and (q.shape != (arm.n,) or not np.all(np.isfinite(q))):
-            raise _invalid(f'{name} must be {arm.n} finite joint angles (rad), got '
-                           f'{np.asarray(q).tolist()}')
+    if goal_q.size and (goal_q.shape != (arm.n,) or not np.all(np.isfinite(goal_q))):
+        raise _invalid(f'goal_joints must be {arm.n} finite joint angles (rad), got '
+                       f'{goal_q.tolist()}')
     if start is not None:
         _check_reachable('start', start, arm)
     if goal is not None:
@@ -340,15 +390,24 @@ def plan_spec_from_request(msg, defaults, start_joints=None):
     if start is not None and goal is not None and not via and np.array_equal(start, goal):
         raise _invalid(f'goal equals start ({start[0]:.6g}, {start[1]:.6g}) m: '
                        'there is no movement to plan')
+    if moving is not None:
+        start_joints = moving[0]
+    velocity, torque = (None, None) if moving is None else moving[1:]
     try:
         problem = MovementProblem(
             arm=arm, duration=duration, start=start, goal=goal,
             goal_joints=goal_q if goal_q.size else None,
             start_joints=None if start_joints is None else np.asarray(start_joints, float),
-            via=np.array(via) if via else None, elbow=elbow, dt=dt)
+            via=np.array(via) if via else None, elbow=elbow, dt=dt,
+            start_velocity=velocity, start_torque=torque)
     except ValueError as error:
-        # The core spells the via points' field 'via'; the message names the request's.
-        raise _invalid(str(error).replace('via[', 'via_points[')) from None
+        # The core spells the via points' and the state's fields its own way; the message
+        # names the request's.
+        text = str(error).replace('via[', 'via_points[')
+        for core, field_name in (('start_velocity', 'start_state.velocity'),
+                                 ('start_torque', 'start_state.effort')):
+            text = text.replace(core, field_name)
+        raise _invalid(text) from None
     return PlanSpec(request_id=msg.request_id, model=model, method=msg.method or defaults.method,
                     problem=problem)
 
