@@ -213,3 +213,14 @@ def test_manifold_gradient_is_the_slope_of_the_fixed_posture_cost():
     slope = (costs[0] - costs[1]) / (2.0 * e)
     assert abs(grad @ tangent) > 0.05
     assert abs(slope - grad @ tangent) <= 1e-3 * abs(slope)
+
+
+def test_a_moving_start_with_a_free_posture():
+    arm = _arm((0.0, 0.0))
+    problem = MovementProblem(arm=arm, duration=1.0, start_joints=Q0, goal=(0.2, 0.45),
+                              start_velocity=(0.2, -0.3, 0.5))
+    res = plan_min_torque_change(problem)
+    assert res.success, res.message
+    np.testing.assert_allclose(res.joint_velocities[0], (0.2, -0.3, 0.5), atol=1e-12)
+    assert np.linalg.norm(res.hand[-1] - problem.hand_goal) < 1e-9
+    assert np.max(np.abs(transversality(arm, res.nodes.y[-1], 1.0))) < 1e-6
