@@ -331,3 +331,17 @@ def test_double_step_recomputed(rep):
             rows[(ts, 'min-jerk superpose')]['cost_jerk']
     cont = _claim(rep, 'double_step', 'Superposing')
     assert cont.holds and cont.numbers['largest_jump'] <= R.HANDOVER_ATOL
+
+
+def test_redundant_arm_figure_chooses_the_sweep_minimum(rep):
+    fig = rep.figure('redundant')
+    assert all(c.holds for c in fig.claims), [c.numbers for c in fig.claims]
+    sweep = fig.data['sweep']
+    finite = np.isfinite(sweep['cost'])
+    # The sweep sees other orientations cost more (not a flat line), and its best is the
+    # chosen posture's.
+    assert np.nanmax(sweep['cost']) > 2.0 * sweep['chosen_cost']
+    k = int(np.nanargmin(np.where(finite, sweep['cost'], np.nan)))
+    assert abs(sweep['phi'][k] - sweep['chosen_phi']) < 1e-12
+    for row in fig.table.rows:
+        assert row['converged'] and row['transversality'] < 1e-6

@@ -6,7 +6,11 @@
 Coordinates are metres with the shoulder at the origin (horizontal plane: X to the side, Y
 forward); ``--gravity`` is a vector in the plane's coordinates (the paper's vertical plane,
 Y down: ``--gravity 0 9.81``). The default arm is Table 1 of Uno et al. (1989); ``--arm``
-reads ArmParams from YAML (keys mass, length, com, inertia, viscosity; lists, SI units).
+reads ArmParams from YAML (keys mass, length, com, inertia, viscosity; lists, SI units) with
+any number of links. Each end is a hand position (``--start``, ``--goal``) or joint angles
+(``--start-joints``, ``--goal-joints``, rad, one per link); an arm of more than two links
+starts from joint angles, and with ``--goal`` its final posture is the one the criterion
+chooses (``docs/redundant_arm.md``).
 
 Output JSON keys: ``model``, ``t`` (N, s), ``hand`` (N x 2, m), ``joint_positions`` (N x n,
 rad), ``joint_velocities`` (N x n, rad/s), ``torques`` (N x n, N m), ``cost_torque_change``
@@ -26,6 +30,8 @@ Examples
         --duration 1.0 --output plan.json --plot plan.png      (one line)
     mtc-plan --start 0.25 0.40 --goal 0.35 -0.20 --duration 0.8 --gravity 0 9.81
         --elbow negative --repeat 20                           (one line)
+    mtc-plan --arm three_link.yaml --start-joints 0.3 1.2 0.4 --goal 0.25 0.3
+        --duration 1.0                                         (one line)
     mtc-plan --start-state 0.3 1.6 1.5 -0.9 0.4 -0.2 --goal -0.05 0.30 --duration 0.45
 
 ``--start-state`` starts from a moving arm (joint angles, velocities and torques) instead of
@@ -59,9 +65,10 @@ EXIT_USAGE = 2
 EXIT_NOT_CONVERGED = 3
 
 # Problem fields and arm settings, mapped to the option that sets them (for error messages).
-_FIELD_OPTIONS = {'start': '--start', 'state': '--start-state', 'start_joints': '--start-state',
+_FIELD_OPTIONS = {'start': '--start', 'state': '--start-state', 'start_joints': '--start-joints',
                   'start_velocity': '--start-state', 'start_torque': '--start-state',
-                  'goal': '--goal', 'via': '--via', 'duration': '--duration',
+                  'goal': '--goal', 'goal_joints': '--goal-joints', 'via': '--via',
+                  'duration': '--duration',
                   'dt': '--dt', 'elbow': '--elbow', 'stiffness': '--spring-k',
                   'anchor': '--spring-anchor', 'gravity': '--gravity',
                   'payload_mass': '--payload'}
@@ -123,14 +130,7 @@ def build_parser() -> argparse.ArgumentParser:
                 'torque change) and write it as JSON.')
     p.add_argument('--model', choices=MODELS, default='min-torque-change',
                    help='planning model (default: min-torque-change)')
-    p.add_argument('--start', nargs=2, type=_finite, metavar=('X', 'Y'),
-                   help='start hand position at rest, m (or --start-state)')
-    p.add_argument('--start-state', nargs='+', type=_finite, metavar='V',
-                   help='start from a moving arm: Q1 Q2 W1 W2 Z1 Z2, joint angles (rad), '
-                        'velocities (rad/s) and torques (N m); 3n numbers for an n-link '
-                        '--arm (instead of --start)')
-    p.add_argument('--goal', nargs=2, type=_finite, required=True, metavar=('X', 'Y'),
-                   help='goal hand position, m')
+    add_end_options(p)
     p.add_argument('--via', nargs=2, type=_finite, action='append', default=[],
                    metavar=('X', 'Y'), help='via point, m (repeat for several, in order)')
     p.add_argument('--duration', type=_positive, required=True, metavar='S',
@@ -160,6 +160,31 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def add_end_options(p: argparse.ArgumentParser) -> None:
+    """
+    Add the movement's ends to ``p``.
+
+    ``--start``, ``--start-joints`` or ``--start-state``; ``--goal`` or ``--goal-joints``: one
+    of each (argparse names both of --start and --start-joints, or of the goals, when both are
+    given; :func:`start_error` checks the rest).
+    """
+    start = p.add_mutually_exclusive_group()
+    start.add_argument('--start', nargs=2, type=_finite, metavar=('X', 'Y'),
+                       help='start hand position at rest, m (two-link arms)')
+    start.add_argument('--start-joints', nargs='+', type=_finite, metavar='Q',
+                       help='start joint angles at rest, rad (one per link)')
+    p.add_argument('--start-state', nargs='+', type=_finite, metavar='V',
+                   help='start from a moving arm: Q1 Q2 W1 W2 Z1 Z2, joint angles (rad), '
+                        'velocities (rad/s) and torques (N m); 3n numbers for an n-link '
+                        '--arm (instead of --start or --start-joints)')
+    goal = p.add_mutually_exclusive_group(required=True)
+    goal.add_argument('--goal', nargs=2, type=_finite, metavar=('X', 'Y'),
+                      help='goal hand position, m (on an arm of more than two links the '
+                           'final posture is then chosen by the criterion)')
+    goal.add_argument('--goal-joints', nargs='+', type=_finite, metavar='Q',
+                      help='goal joint angles, rad (one per link)')
+
+
 def _load_arm_params(path: str) -> ArmParams:
     """Read ArmParams from a YAML file, or raise _UsageError naming --arm."""
     try:
@@ -184,14 +209,15 @@ def start_error(args, n: int):
     """
     Return why the start options are wrong, or None.
 
-    Exactly one of --start and --start-state (3n numbers for an n-link arm) must be given;
+    One of --start, --start-joints and --start-state (3n numbers for an n-link arm) must be given;
     the message names the option.
     """
-    if args.start is not None and args.start_state is not None:
-        return 'argument --start-state: give either --start or --start-state, not both'
-    if args.start is None and args.start_state is None:
-        return ('argument --start: one of --start (X Y) and --start-state '
-                '(Q1 Q2 W1 W2 Z1 Z2) is required')
+    for option, value in (('--start', args.start), ('--start-joints', args.start_joints)):
+        if value is not None and args.start_state is not None:
+            return f'argument --start-state: give either {option} or --start-state, not both'
+    if args.start is None and args.start_state is None and args.start_joints is None:
+        return ('argument --start: one of --start (X Y), --start-joints (Q...) and '
+                '--start-state (Q1 Q2 W1 W2 Z1 Z2) is required')
     if args.start_state is not None and len(args.start_state) != 3 * n:
         return (f'argument --start-state: expected {3 * n} numbers (angles, velocities, '
                 f'torques of {n} joints), got {len(args.start_state)}')
@@ -211,12 +237,13 @@ def _problem(args) -> MovementProblem:
             raise _UsageError(error)
         if args.start_state is not None:
             return MovementProblem.from_state(arm, args.start_state, duration=args.duration,
-                                              goal=args.goal, via=args.via or None,
+                                              goal=args.goal, goal_joints=args.goal_joints,
+                                              via=args.via or None,
                                               elbow=args.elbow, dt=args.dt)
         return MovementProblem(arm=arm, duration=args.duration, start=args.start,
-                               goal=args.goal, via=args.via or None,
-                               elbow=args.elbow or 'positive',
-                               dt=args.dt)
+                               goal=args.goal, start_joints=args.start_joints,
+                               goal_joints=args.goal_joints, via=args.via or None,
+                               elbow=args.elbow or 'positive', dt=args.dt)
     except ValueError as exc:
         raise _UsageError(f'argument {_option_for(str(exc))}: {exc}') from None
 

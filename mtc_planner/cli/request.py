@@ -10,6 +10,7 @@ same request id on ``plan_result``, then writes it as JSON (the keys of ``mtc-pl
 
     mtc-request --model min-torque-change --start -0.175 0.3 --goal 0.075 0.3 --duration 0.6
     mtc-request --start 0.075 0.45 --goal -0.05 0.3 --via 0.03 0.4 --duration 1 --repeat 50
+    mtc-request --start-joints 0.3 1.2 --goal-joints 1.0 0.9 --duration 1
     mtc-request ... --ros-args -r __ns:=/robot1     # a planner in another namespace
 
 ``--repeat N`` sends N requests (ids ``ID-1`` .. ``ID-N``), each when the previous one is
@@ -93,9 +94,21 @@ def request_from_args(args, request_id):
         msg.start_state.position = state[:n]
         msg.start_state.velocity = state[n:2 * n]
         msg.start_state.effort = state[2 * n:]
+    elif args.start_joints is not None:
+        # At rest at these joint angles (rad): position only.
+        msg.start_state.position = [float(q) for q in args.start_joints]
     else:
         msg.start.x, msg.start.y = args.start
-    msg.goal.x, msg.goal.y = args.goal
+    if args.goal_joints is not None:
+        msg.goal_joints = [float(q) for q in args.goal_joints]
+    else:
+        msg.goal.x, msg.goal.y = args.goal
+    if args.arm:
+        for option, q in (('--start-joints', args.start_joints),
+                          ('--goal-joints', args.goal_joints)):
+            if q is not None and len(q) != n:
+                raise _UsageError(f'argument {option}: needs {n} joint angles (one per link '
+                                  f'of --arm), got {len(q)}')
     msg.via_points = [Point(x=x, y=y) for x, y in args.via]
     msg.gravity.x, msg.gravity.y = args.gravity
     if args.spring_anchor is not None:

@@ -121,6 +121,20 @@ class ArmParams:
                    inertia=(0.065, 0.100),   # kg m^2, about the proximal joint
                    viscosity=(0.08, 0.08))   # kg m^2/s
 
+    @classmethod
+    def uno1989_with_hand(cls) -> 'ArmParams':
+        """
+        Return a redundant three-link arm: Table 1's two links and a light hand.
+
+        Hand link 0.12 m, 0.4 kg, centre of mass 0.06 m from the wrist, 0.003 kg m^2 about
+        the wrist, wrist viscosity 0.05 N m s/rad (not from the paper: a plausible hand for
+        the redundant-arm examples and tests).
+        """
+        table1 = cls.uno1989()
+        return cls(mass=(*table1.mass, 0.4), length=(*table1.length, 0.12),
+                   com=(*table1.com, 0.06), inertia=(*table1.inertia, 0.003),
+                   viscosity=(*table1.viscosity, 0.05))
+
     @property
     def n(self) -> int:
         """Return the number of links (and joints)."""
@@ -330,13 +344,15 @@ class Arm:
 
     @property
     def reach(self) -> tuple[float, float]:
-        """Return ``(r_min, r_max)``, the hand's distance range from the shoulder, m (n == 2)."""
+        """
+        Return ``(r_min, r_max)``, the hand's distance range from the shoulder, m.
+
+        Any n: the arm folds back to max(0, 2 L_longest - sum L) and stretches to sum L
+        (|L1 - L2| and L1 + L2 for two links).
+        """
         length = self._length
-        if self._n == 1:
-            return float(length[0]), float(length[0])
-        if self._n != 2:
-            raise ValueError(f'reach is defined for n == 2 only, this arm has n={self._n}')
-        return float(abs(length[0] - length[1])), float(length[0] + length[1])
+        total = float(length.sum())
+        return max(0.0, 2.0 * float(length.max()) - total), total
 
     def __repr__(self):
         """Summarise the model."""

@@ -23,6 +23,12 @@ The goal moves in joint space, so every member is reachable and keeps the elbow 
 and the holding torques at the goal (gravity, spring) follow it. Every member starts from
 the problem's start state (moving or at rest). Movements with via points
 are not continued (their passage times and multipliers would need a path of their own).
+A free final posture (a hand goal on a redundant arm) is continued to its starting guess
+``problem.qf`` held fixed, and then released: the last solve is the free problem started
+from the solution of the last member, or of the one before if that fails (up to three);
+failing that, the fixed posture first descends C_T over the goal's posture manifold
+(the gradient is the transversality residual of the fixed solution) and is released after
+each step.
 """
 
 from __future__ import annotations
@@ -31,6 +37,9 @@ import time
 from typing import Callable
 import warnings
 
+import numpy as np
+
+from mtc_planner.core.free_posture import manifold_gradient, onto_goal
 from mtc_planner.core.problem import MovementProblem
 from mtc_planner.core.result import Status, TorqueChangeResult
 
@@ -44,20 +53,74 @@ GROW = 1.5
 MIN_STEP = 1.0 / 256.0
 # ... or after this many solves in all.
 MAX_SOLVES = 40
+# Members from which the free final posture is released, at most (the last ones first).
+_FREE_STARTS = 3
+# A free posture still not released is moved down the C_T gradient over its manifold: the
+# first step's largest joint change (rad), and at most this many steps.
+DESCENT_STEP = 0.05
+DESCENT_ITER = 8
 # Statuses worth a continuation: the iteration stalled or blew up. An exhausted iteration
 # limit is the caller's budget and is reported as it is.
 _CONTINUABLE = (Status.LINE_SEARCH, Status.SINGULAR, Status.DIVERGED)
 
 
 def _member(problem: MovementProblem, lam: float) -> MovementProblem:
-    """Return the family member at ``lam`` (the problem itself at 1)."""
-    if lam >= 1.0:
+    """Return the family member at ``lam`` (the problem itself at 1 unless its goal is free)."""
+    if lam >= 1.0 and not problem.free_goal:
         return problem
     return MovementProblem(arm=problem.arm, duration=problem.duration,
                            start_joints=problem.q0,
                            goal_joints=problem.q0 + lam * (problem.qf - problem.q0),
                            dt=problem.dt, start_velocity=problem.start_velocity,
                            start_torque=problem.start_torque)
+
+
+def _descend(problem: MovementProblem, fixed: TorqueChangeResult, solve, record):
+    """
+    Release a free final posture after a descent of C_T over the posture manifold.
+
+    From the fixed-posture solution ``fixed``: steps along minus
+    :func:`~mtc_planner.core.free_posture.manifold_gradient` (first of
+    :data:`DESCENT_STEP` rad, then Barzilai-Borwein lengths, halved until C_T falls), each
+    posture solved fixed from the previous solution, and after every accepted step a release
+    of the posture. Returns the free solution or None, and the (iterations, evaluations) of
+    all its solves; ``record`` gets every solve.
+    """
+    counts = [0, 0]
+
+    def run(member, initial, **entry):
+        out = solve(member, initial)
+        counts[0] += int(out.nit)
+        counts[1] += int(out.nfev)
+        record.append({'fraction': 1.0, 'success': bool(out.success), 'nit': int(out.nit),
+                       **entry})
+        return out
+
+    arm, hand, t_f = problem.arm, problem.hand_goal, problem.duration
+    res = fixed
+    q = res.nodes.y[-1, :problem.n].copy()
+    grad = manifold_gradient(arm, res.nodes.y[-1], t_f)
+    length = DESCENT_STEP / max(float(np.max(np.abs(grad))), 1e-300)
+    for _ in range(DESCENT_ITER):
+        for _ in range(4):
+            q_new = onto_goal(arm, q - length * grad, hand)
+            member = MovementProblem(arm=arm, duration=t_f, start_joints=problem.q0,
+                                     goal_joints=q_new, dt=problem.dt)
+            trial = run(member, res, descent=True)
+            if trial.success and trial.cost_torque_change < res.cost_torque_change:
+                break
+            length *= 0.5
+        else:
+            return None, counts
+        new_grad = manifold_gradient(arm, trial.nodes.y[-1], t_f)
+        step, change = q_new - q, new_grad - grad
+        curvature = float(step @ change)
+        length = float(step @ step) / curvature if curvature > 0.0 else 2.0 * length
+        q, grad, res = q_new, new_grad, trial
+        free = run(problem, res, free=True)
+        if free.success:
+            return free, counts
+    return None, counts
 
 
 def continue_on_goal(problem: MovementProblem, failed: TorqueChangeResult,
@@ -92,6 +155,7 @@ def continue_on_goal(problem: MovementProblem, failed: TorqueChangeResult,
     nit, nfev = int(failed.nit), int(failed.nfev)
     done, step, last = 0.0, FIRST_STEP, None
     final = None
+    solved = []
     with warnings.catch_warnings():
         # Failed members are part of the method; only the overall outcome is reported.
         warnings.simplefilter('ignore', RuntimeWarning)
@@ -104,10 +168,26 @@ def continue_on_goal(problem: MovementProblem, failed: TorqueChangeResult,
                 step *= 0.5
                 continue
             done, last = lam, res
+            solved.append(res)
             if lam >= 1.0:
                 final = res
                 break
             step *= GROW
+        if problem.free_goal:
+            # The family ends at the free posture's guess, held fixed; release it, from the
+            # last member back (the free optimum may lie nearer an earlier one).
+            final = None
+            for start in solved[::-1][:_FREE_STARTS]:
+                res = solve(problem, start)
+                nit, nfev = nit + int(res.nit), nfev + int(res.nfev)
+                record.append({'fraction': 1.0, 'success': bool(res.success),
+                               'nit': int(res.nit), 'free': True})
+                if res.success:
+                    final = res
+                    break
+            if final is None and done >= 1.0:
+                final, counts = _descend(problem, solved[-1], solve, record)
+                nit, nfev = nit + counts[0], nfev + counts[1]
     solve_time = float(failed.solve_time) + time.perf_counter() - t0
     if final is None:
         out = failed

@@ -77,9 +77,11 @@ class MovementProblem:
     """
     A movement to rest at a goal, from rest or from a moving state, optionally through via points.
 
-    Give each end either as a hand position (two-link arms, solved by inverse kinematics with
-    the ``elbow`` branch) or as joint angles. The start is at rest with the holding torque
-    unless ``start_velocity`` or ``start_torque`` is given.
+    Give each end either as a hand position or as joint angles. On a two-link arm a hand
+    position is solved by inverse kinematics with the ``elbow`` branch; on a redundant arm
+    (n > 2) the start must be joint angles and a hand goal leaves the final posture free
+    (:attr:`free_goal`). The start is at rest with the holding torque unless
+    ``start_velocity`` or ``start_torque`` is given.
 
     Parameters
     ----------
@@ -88,7 +90,8 @@ class MovementProblem:
     duration : float
         Movement time t_f, s (> 0).
     start, goal : array_like, shape (2,), optional
-        Hand positions at t = 0 and t = t_f, m (shoulder at the origin).
+        Hand positions at t = 0 and t = t_f, m (shoulder at the origin); ``start`` for
+        two-link arms only.
     start_joints, goal_joints : array_like, shape (n,), optional
         Joint angles at the ends, rad (instead of ``start`` / ``goal``).
     via : array_like, shape (m, 2) or (2,), optional
@@ -146,11 +149,17 @@ class MovementProblem:
                                  f'{end}_joints (rad)')
             if hand is not None:
                 hand = _finite(end, hand, (2,))
-                if n != 2:
-                    raise ValueError(f'{end}: a hand position needs a two-link arm (this arm '
-                                     f'has n={n}); give {end}_joints instead')
+                if n != 2 and end == 'start':
+                    raise ValueError(f'start: a hand position needs a two-link arm (this arm '
+                                     f'has n={n}); give start_joints instead')
                 try:
-                    q = self.arm.inverse_kinematics(hand, elbow=self.elbow)
+                    if n == 2:
+                        q = self.arm.inverse_kinematics(hand, elbow=self.elbow)
+                    else:
+                        # A redundant arm's final posture is free (chosen by the solver);
+                        # this is its starting guess.
+                        q = _free_goal_guess(self.arm, joints['start'], hand,
+                                             self.duration)
                 except ValueError as exc:
                     raise ValueError(f'{end} {hand.tolist()} m: {exc}') from None
                 set_(self, end, hand)
@@ -189,7 +198,7 @@ class MovementProblem:
         set_(self, 'via', via)
         hand0 = self.arm.forward_kinematics(joints['start'])
         handf = self.arm.forward_kinematics(joints['goal'])
-        rmin, rmax = _reach(self.arm)
+        rmin, rmax = self.arm.reach
         for k, v in enumerate(via):
             r = float(np.hypot(*v))
             if r > rmax or r < rmin:
@@ -204,6 +213,7 @@ class MovementProblem:
                 raise ValueError(f'via[{k}] and via[{k + 1}] coincide; their passage times '
                                  'are degenerate')
         zeros = np.zeros(n)
+        self._derived['free_goal'] = n > 2 and self.goal_joints is None
         hold = self.arm.holding_torque(joints['start'], 0.0)
         qd0, z0 = zeros, hold
         if self.start_velocity is not None:
@@ -285,6 +295,17 @@ class MovementProblem:
         return self._derived['qf']
 
     @property
+    def free_goal(self) -> bool:
+        """
+        Return whether the final posture is free (a hand goal on an arm with n > 2).
+
+        Then the solver chooses the final posture on the goal's posture manifold
+        (:mod:`~mtc_planner.core.free_posture`), :attr:`qf` and :attr:`xf` are only its
+        starting guess, and the chosen posture is the result's last sample.
+        """
+        return self._derived['free_goal']
+
+    @property
     def hand_start(self) -> np.ndarray:
         """Return the start hand position, m, shape (2,)."""
         return self._derived['hand0']
@@ -357,8 +378,16 @@ class MovementProblem:
         return t
 
 
-def _reach(arm: Arm) -> tuple[float, float]:
-    """Return the hand's reachable distance range from the shoulder, m, for any n."""
-    length = arm.effective_params.length
-    longest = float(length.max())
-    return max(0.0, 2.0 * longest - float(length.sum())), float(length.sum())
+def _free_goal_guess(arm: Arm, q0: np.ndarray, hand: np.ndarray,
+                     duration: float) -> np.ndarray:
+    """Return the starting guess of a free final posture (checked reach first)."""
+    # Imported here: free_posture loads the kernels (numba), which message conversion and
+    # the command-line clients that build problems for two-link arms do not need.
+    from mtc_planner.core.free_posture import posture_guess
+    rmin, rmax = arm.reach
+    r = float(np.hypot(*hand))
+    # The workspace's edge is a singular posture: its manifold has no tangent.
+    if not rmin < r < rmax:
+        raise ValueError(f'p is unreachable: hand distance {r:.6g} m from the shoulder is '
+                         f'outside ({rmin:.6g}, {rmax:.6g}) m')
+    return posture_guess(arm, q0, hand, duration)

@@ -277,13 +277,16 @@ def plan_spec_from_request(msg, defaults, start_joints=None, start_state=None):
     """
     Check a PlanRequest and build the movement problem it asks for.
 
+    A request's non-empty ``goal_joints`` (rad) replaces its ``goal``; with a hand goal on an
+    arm of more than two links the final posture is free (chosen by the criterion).
+
     Parameters
     ----------
     msg : mtc_planner_msgs.msg.PlanRequest
         The request (any object with its fields).
     defaults : PlannerDefaults
         Values for the fields the request leaves empty, and the limits.
-    start_joints : array_like, shape (2,), optional
+    start_joints : array_like, shape (n,), optional
         Start from these joint angles (rad) at rest instead of the request's ``start`` hand
         position (the planner's ``goal`` topic plans from the arm's current posture); it
         takes precedence over ``start_state``. Otherwise a request whose
@@ -336,7 +339,9 @@ def plan_spec_from_request(msg, defaults, start_joints=None, start_state=None):
     if samples > defaults.max_samples:
         raise _invalid(f'sample_period {dt} s would make {samples:.3g} samples over '
                        f'{duration} s (at most {defaults.max_samples})')
-    goal = _plane('goal', msg.goal)
+    # A goal in joints (goal_joints) instead of the hand position goal.
+    goal_q = np.asarray(getattr(msg, 'goal_joints', ()), dtype=float)
+    goal = _plane('goal', msg.goal) if goal_q.size == 0 else None
     state = getattr(msg, 'start_state', None)
     from_state = start_state is not None or (
         start_joints is None and state is not None and len(state.position) > 0)
@@ -373,12 +378,16 @@ def plan_spec_from_request(msg, defaults, start_joints=None, start_state=None):
         elbow = msg.elbow or posture_elbow(moving[0])
     arm = Arm(params, gravity=gravity, payload_mass=payload,
               hand_force=Spring(stiffness, anchor) if stiffness > 0.0 else None)
+    if goal_q.size and (goal_q.shape != (arm.n,) or not np.all(np.isfinite(goal_q))):
+        raise _invalid(f'goal_joints must be {arm.n} finite joint angles (rad), got '
+                       f'{goal_q.tolist()}')
     if start is not None:
         _check_reachable('start', start, arm)
-    _check_reachable('goal', goal, arm)
+    if goal is not None:
+        _check_reachable('goal', goal, arm)
     for k, point in enumerate(via):
         _check_reachable(f'via_points[{k}]', point, arm)
-    if start is not None and not via and np.array_equal(start, goal):
+    if start is not None and goal is not None and not via and np.array_equal(start, goal):
         raise _invalid(f'goal equals start ({start[0]:.6g}, {start[1]:.6g}) m: '
                        'there is no movement to plan')
     if moving is not None:
@@ -387,6 +396,7 @@ def plan_spec_from_request(msg, defaults, start_joints=None, start_state=None):
     try:
         problem = MovementProblem(
             arm=arm, duration=duration, start=start, goal=goal,
+            goal_joints=goal_q if goal_q.size else None,
             start_joints=None if start_joints is None else np.asarray(start_joints, float),
             via=np.array(via) if via else None, elbow=elbow, dt=dt,
             start_velocity=velocity, start_torque=torque)
