@@ -27,6 +27,13 @@
     qos:
       depth: 1000              # messages, history of joint_states, hand_position, clock (read-only)
     autostart: true            # configure and activate at start (read-only)
+    noise:                     # a real arm's imperfections, all off by default (core/noise.py)
+      position: 0.0            # rad, std of the measured joint angles (encoders: about 1e-4)
+      velocity: 0.0            # rad/s, std of the measured joint velocities
+      torque_fraction: 0.0     # 1, motor noise std per unit |z| (Harris & Wolpert 1998; 0.05: 5 %)
+      torque_floor: 0.0        # N*m, constant motor noise std
+      delay_steps: 0           # steps between a torque command and its application
+      seed: 0                  # seed of the noise generator (drawn anew at every configure)
     arm:                       # plant: Uno, Kawato & Suzuki (1989) Table 1, shoulder then elbow
       mass: [0.9, 1.1]         # kg
       length: [0.25, 0.35]     # m

@@ -59,6 +59,133 @@ _RCOND_MIN = 1e-12
 # Relative tolerance for "z[0] equals the initial torque x0[2n:]".
 _Z0_RTOL = 1e-9
 
+# Noise-free defaults: perturbation (rad, rad/s, N m) and iteration limit.
+_EPS_NOISE_FREE = 1e-6
+_MAX_ITER = 20
+
+# Learning under measurement noise (docs/ilc.md section 5). The perturbation of each state
+# component is _EPS_GAIN * sigma^(1/3) in its units (the step that balances the O(eps^2)
+# bias of central differences against the noise sigma / eps), at least _EPS_MIN_RATIO *
+# sigma and at most _EPS_MAX; the torque components, measured without noise, get the angles'
+# perturbation times _EPS_TORQUE (N m per rad).
+_EPS_GAIN = 1.4
+_EPS_MIN_RATIO = 30.0
+_EPS_MAX = 0.3
+_EPS_TORQUE = 0.1
+# The measured Dx(t) is projected onto polynomials in time (per entry, with Dx(t0) = I
+# held): Dx is smooth, the noise white from sample to sample. The degree among these is
+# chosen per measurement by Mallows' C_p.
+_SMOOTH_DEGREES = (4, 6, 8, 10, 12, 14, 16, 20, 24, 32)
+# Iterations and rollouts under noise: the run stops after _AVERAGE commands have been
+# averaged (Polyak averaging of the iterates, which leaves the noise of each command / sqrt)
+# or at the rollout budget, and the averaged command is measured _VERIFY times.
+_MAX_ITER_NOISY = 60
+_MAX_ROLLOUTS_NOISY = 300
+_AVERAGE = 40
+_VERIFY = 8
+# The descent phase ends once the command change is above this fraction of the smaller of
+# the two before (it has reached the noise floor), after at least _MIN_DESCENT updates.
+_PLATEAU = 0.8
+_MIN_DESCENT = 3
+# Confidence multiple of the standard error of the verified terminal hand position.
+_CONFIDENCE = 2.0
+
+
+def measurement_std(value, n: int) -> np.ndarray:
+    """
+    Return the measurement noise of a state X = (theta, theta_dot, z), shape (3n,).
+
+    Parameters
+    ----------
+    value : None, float or array_like, shape (2n,) or (3n,)
+        Standard deviation: one value for angles (rad) and velocities (rad/s), or one per
+        angle then velocity (2n), or also per torque (3n, N m; the effort of a torque
+        sensor). None: no noise.
+    n : int
+        Number of joints.
+
+    Raises
+    ------
+    ValueError
+        Naming ``measurement_noise``: negative, not finite or of another length.
+
+    """
+    if value is None:
+        return np.zeros(3 * n)
+    arr = np.array(value, dtype=float).reshape(-1) if np.ndim(value) else \
+        np.array([float(value)])
+    if arr.size == 1:
+        arr = np.r_[np.full(2 * n, arr[0]), np.zeros(n)]
+    elif arr.size == 2 * n:
+        arr = np.r_[arr, np.zeros(n)]
+    elif arr.size != 3 * n:
+        raise ValueError(f'measurement_noise must have 1, {2 * n} or {3 * n} entries, got '
+                         f'{arr.size}')
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise ValueError(f'measurement_noise must be finite and >= 0, got {arr.tolist()}')
+    return arr
+
+
+class _NoisePlan:
+    """What the learner derives from the stated noise: perturbations, smoother, floors."""
+
+    def __init__(self, sigma: np.ndarray, problem: 'IlcProblem'):
+        n = problem.n
+        self.sigma = sigma
+        level = np.r_[sigma[:2 * n], np.full(n, np.max(sigma[:2 * n]) * _EPS_TORQUE)]
+        level = np.maximum(level, sigma)
+        eps = np.minimum(np.maximum(_EPS_GAIN * np.cbrt(level), _EPS_MIN_RATIO * level),
+                         _EPS_MAX)
+        # A component without noise of its own gets the perturbation of the noisiest angle.
+        fill = eps[:n].max() if np.any(level[:n] > 0) else eps.max()
+        self.eps = np.where(level > 0, eps, fill)
+        t = problem.t
+        s = (t - t[0]) / (t[-1] - t[0])
+        # Orthonormal polynomial bases vanishing at t0 (Dx(t0) = I is exact), one per degree.
+        self.bases = []
+        for degree in _SMOOTH_DEGREES:
+            if degree <= t.size - 2:
+                basis = s[:, None] * np.polynomial.legendre.legvander(2.0 * s - 1.0, degree - 1)
+                self.bases.append(np.linalg.qr(basis)[0])
+        # Variance of the noise in the measured rows of Dx (central differences of two
+        # independent measurements): sigma_i^2 / (2 eps_j^2), shape (2n, 3n).
+        self.dx_var = sigma[:2 * n, None] ** 2 / (2.0 * self.eps[None, :] ** 2)
+        self.degree = None
+        # Standard deviation of the measured terminal hand position, m (kinematics only).
+        qf = problem.xf[:n]
+        step = 1e-6
+        jac = np.stack([(np.asarray(problem.hand((qf + step * e)[None]), dtype=float)[0]
+                         - np.asarray(problem.hand((qf - step * e)[None]), dtype=float)[0])
+                        / (2 * step) for e in np.eye(n)], axis=1)
+        self.hand_std = float(np.sqrt(np.sum((jac * sigma[:n]) ** 2)))
+
+    def smooth(self, dx: np.ndarray) -> np.ndarray:
+        """
+        Return Dx(t) (N, 3n, 3n) with Dx - I projected onto the smooth basis.
+
+        The degree minimises Mallows' C_p over the measured rows with the noise the stated
+        sigma implies: the expected error of bias (too low a degree) and of noise passed
+        through (too high), so that a movement with fast changes of Dx keeps them while the
+        white noise goes.
+        """
+        n2 = self.dx_var.shape[0]
+        eye = np.eye(dx.shape[1])
+        dev = (dx - eye).reshape(dx.shape[0], -1)
+        measured = np.zeros(dx.shape[1:], dtype=bool)
+        measured[:n2] = self.dx_var > 0
+        weight = np.zeros(dx.shape[1:])
+        weight[measured] = 1.0 / self.dx_var[measured[:n2]]
+        weight = weight.reshape(-1)
+        count = np.count_nonzero(weight)
+        best, fit = np.inf, dev
+        for basis in self.bases:
+            trial = basis @ (basis.T @ dev)
+            # Mallows' C_p: the expected squared error of the fit, in units of the noise.
+            score = float(np.sum((dev - trial) ** 2 * weight)) + 2.0 * basis.shape[1] * count
+            if score < best:
+                best, fit, self.degree = score, trial, basis.shape[1]
+        return eye + fit.reshape(dx.shape)
+
 
 @runtime_checkable
 class Plant(Protocol):
@@ -102,6 +229,7 @@ class IlcStatus(enum.IntEnum):
     TIMEOUT = 3
     NUMERICAL_FAILURE = 4
     ABORTED = 5
+    NOISE_LIMITED = 6
 
 
 _MESSAGES = {
@@ -111,6 +239,8 @@ _MESSAGES = {
     IlcStatus.TIMEOUT: 'wall-time limit reached',
     IlcStatus.NUMERICAL_FAILURE: 'measured linearisation is singular or not finite',
     IlcStatus.ABORTED: 'aborted by the caller',
+    IlcStatus.NOISE_LIMITED: 'the terminal error measured under the stated noise does not '
+                             'meet the tolerance',
 }
 
 
@@ -330,10 +460,11 @@ class IlcLearner:
     """
 
     def __init__(self, plant: Plant, problem: IlcProblem, *, gamma: float = 1.0,
-                 eps=1e-6, difference: str = 'forward', alpha_start: str = 'least-squares',
-                 max_iter: int = 20,
+                 eps=None, difference: Optional[str] = None,
+                 alpha_start: str = 'least-squares', max_iter: Optional[int] = None,
                  tol_position: float = 1e-4, tol_state: float = 1e-3,
-                 tol_step: float = 1e-3, max_wall_time: Optional[float] = None):
+                 tol_step: float = 1e-3, max_wall_time: Optional[float] = None,
+                 measurement_noise=None, max_rollouts: Optional[int] = None):
         if not callable(getattr(plant, 'rollout', None)):
             raise ValueError('plant must have a rollout(x0, t, z) method')
         if not isinstance(problem, IlcProblem):
@@ -341,6 +472,21 @@ class IlcLearner:
         n3 = 3 * problem.n
         if not (np.isfinite(gamma) and 0.0 < gamma <= 1.0):
             raise ValueError(f'gamma must be in (0, 1], got {gamma}')
+        sigma = measurement_std(measurement_noise, problem.n)
+        self.noise = _NoisePlan(sigma, problem) if np.any(sigma > 0) else None
+        if eps is None:
+            eps = _EPS_NOISE_FREE if self.noise is None else self.noise.eps
+        if difference is None:
+            difference = 'forward' if self.noise is None else 'central'
+        if max_iter is None:
+            max_iter = _MAX_ITER if self.noise is None else _MAX_ITER_NOISY
+        if max_rollouts is not None and not (
+                isinstance(max_rollouts, (int, np.integer)) and max_rollouts >= 1):
+            raise ValueError(f'max_rollouts must be a positive integer, got {max_rollouts!r}')
+        if max_rollouts is None and self.noise is not None:
+            max_rollouts = _MAX_ROLLOUTS_NOISY
+        self.max_rollouts = max_rollouts
+        self.measurement_noise = sigma
         eps_arr = np.broadcast_to(np.asarray(eps, dtype=float), (n3,)).copy() \
             if np.ndim(eps) == 0 else np.array(eps, dtype=float)
         if eps_arr.shape != (n3,) or not np.all(np.isfinite(eps_arr)) or np.any(eps_arr <= 0):
@@ -383,6 +529,11 @@ class IlcLearner:
         self._t_start = None
         self._status = None
         self._detail = ''
+        self._phase = 'descent'
+        self._averaged = []
+        self._dx_sum = None
+        self._dx_count = 0
+        self._error_std = np.nan if self.noise is not None else 0.0
 
     # -- public API --------------------------------------------------------------------
 
@@ -427,6 +578,8 @@ class IlcLearner:
         states = self._run([problem.x0], [self._z])
         if states is None:
             return None
+        if self.noise is not None:
+            return self._noisy_step(states)
         record = self._record(states[0])
         self._history.append(record)
         if (record.position_error <= self.tol_position and record.state_error <= self.tol_state
@@ -437,6 +590,52 @@ class IlcLearner:
         else:
             self._update(states[0])
         return record
+
+    def _noisy_step(self, states: np.ndarray) -> IlcIteration:
+        """One iteration under measurement noise: descend, average the iterates, verify."""
+        if self._phase == 'verify':
+            more = self._run([self.problem.x0] * (_VERIFY - 1), [self._z] * (_VERIFY - 1))
+            if more is None:
+                return None
+            runs = np.concatenate([states, more])
+            record = self._record(runs.mean(axis=0))
+            self._history.append(record)
+            self._verify(runs, record)
+            return record
+        record = self._record(states[0])
+        self._history.append(record)
+        previous = min([h.step for h in self._history[-3:-1]], default=np.inf)
+        if self._phase == 'descent' and record.iteration >= _MIN_DESCENT and \
+                record.step > _PLATEAU * previous:
+            self._phase = 'average'
+        if self._phase == 'average':
+            self._averaged.append(record.torque)
+        per_update = (6 if self.difference == 'central' else 3) * self.problem.n + 1
+        budget = self._rollouts + per_update + 1 + _VERIFY > self.max_rollouts
+        if len(self._averaged) >= _AVERAGE or record.iteration >= self.max_iter or budget:
+            if self._averaged:
+                self._z = np.mean(self._averaged, axis=0)
+            self._phase = 'verify'
+            return record
+        self._update(states[0])
+        return record
+
+    def _verify(self, runs: np.ndarray, record: IlcIteration) -> None:
+        """Decide the status from the repeated measurement of the final command."""
+        n = self.problem.n
+        ends = np.asarray(self.problem.hand(runs[:, -1, :n]), dtype=float)
+        spread = float(np.sqrt(np.sum(np.var(ends, axis=0, ddof=1))))
+        # The standard error of the mean terminal hand position: from the spread of the
+        # runs (sensor and motor noise), never below what the stated sensor noise implies.
+        self._error_std = max(spread, self.noise.hand_std) / np.sqrt(runs.shape[0])
+        bound = record.position_error + _CONFIDENCE * self._error_std
+        detail = (f'terminal hand error {1e3 * record.position_error:.3g} mm '
+                  f'+- {1e3 * self._error_std:.2g} mm (mean of {runs.shape[0]} rollouts) '
+                  f'against the tolerance {1e3 * self.tol_position:.3g} mm')
+        if bound <= self.tol_position:
+            self._finish(IlcStatus.CONVERGED, detail)
+        else:
+            self._finish(IlcStatus.NOISE_LIMITED, detail)
 
     def abort(self, reason: str = '') -> None:
         """End the run now (for example on a caller's timeout); the result keeps the best."""
@@ -468,7 +667,8 @@ class IlcLearner:
             status=status, message=message,
             nit=self._history[-1].iteration if self._history else 0,
             nrollouts=self._rollouts, wall_time=self._elapsed(),
-            history=list(self._history), **extras)
+            history=list(self._history), measurement_noise=np.array(self.measurement_noise),
+            tolerance=self.tol_position, position_error_std=self._error_std, **extras)
 
     # -- internals ---------------------------------------------------------------------
 
@@ -555,7 +755,19 @@ class IlcLearner:
             dx = (states - nominal) / self.eps[:, None, None]
         else:
             dx = (states[:n3] - states[n3:]) / (2.0 * self.eps[:, None, None])
-        return np.transpose(dx, (1, 2, 0))
+        dx = np.transpose(dx, (1, 2, 0))
+        if self.noise is not None:
+            # The learner's own perturbations leave u alone, so the torque rows of Dx are
+            # exactly [0 0 I]: what the effort reads there is motor noise only.
+            dx[:, 2 * n:, :] = self._b.T
+            dx = self.noise.smooth(dx)
+            if self._phase == 'average':
+                # Near the fixed point the movement, and with it Dx, hardly changes from one
+                # iteration to the next: pool the measurements of the averaging phase.
+                self._dx_sum = dx if self._dx_sum is None else self._dx_sum + dx
+                self._dx_count += 1
+                dx = self._dx_sum / self._dx_count
+        return dx
 
     def _update(self, nominal: np.ndarray) -> None:
         """Replace the command by the costate command of the next iterate."""

@@ -48,6 +48,7 @@ from scipy.optimize import OptimizeResult
 from mtc_planner.core import hamiltonian
 from mtc_planner.core.arm import Arm
 from mtc_planner.core.forces import Spring
+from mtc_planner.core.noise import NoiseConfig, apply_torque, resolve_noise
 
 __all__ = ['PlantLimits', 'SimulationStatus', 'SimulationError', 'SimulationResult',
            'simulate', 'ArmStepper', 'ModelPlant', 'BACKENDS', 'warmup']
@@ -642,20 +643,32 @@ class ModelPlant:
         Guards; a violation raises :class:`SimulationError`.
     backend : {'auto', 'numba', 'numpy'}
         Compiled or Python loop, as in :func:`simulate`.
+    noise : NoiseConfig, optional
+        Sensor noise, motor noise and command delay (:mod:`mtc_planner.core.noise`); default
+        none. The returned states are the measurement: noisy angles and velocities, and the
+        torque actually applied. The delay counts profile samples (the plant's steps on the
+        usual 1 ms grid).
+    seed : int or numpy.random.Generator, optional
+        Seed of the noise (``np.random.default_rng(seed)``); every rollout draws fresh noise
+        from it, so rollouts are independent and a seed repeats a sequence of rollouts.
 
     Attributes
     ----------
     rollouts : int
         Rollouts run so far (a batch of m counts m).
+    noise : NoiseModel or None
+        The checked noise, None for a perfect arm.
 
     """
 
     def __init__(self, arm, dt: float = 1e-3, limits: Optional[PlantLimits] = None, *,
-                 backend: str = 'auto'):
+                 backend: str = 'auto', noise: Optional[NoiseConfig] = None, seed=None):
         self.arm = arm
         self.dt = _check_dt(dt)
         self._limits = _resolve(limits, arm.n)
         self._model = _compiled_model(arm, backend)
+        self.noise = resolve_noise(noise, arm.n)
+        self._rng = np.random.default_rng(seed)
         self.rollouts = 0
 
     def rollout(self, x0, t, z) -> np.ndarray:
@@ -669,9 +682,13 @@ class ModelPlant:
         """Run m rollouts at once: ``x0`` (m, 3n), ``z`` (m, N, n) -> states (m, N, 3n)."""
         x0, t, z = _check_profile(self.arm.n, x0, t, z, compiled=self._model is not None)
         self.rollouts += x0.shape[0]
+        if self.noise is not None:
+            z = np.ascontiguousarray(apply_torque(self.noise, z, self._rng))
         states, status, t_fail, rollout, message, _ = _integrate(
             self.arm, x0, t, z, self.dt, self._limits, self._model)
         if status != SimulationStatus.OK:
             raise SimulationError(status, f'rollout {rollout} of {x0.shape[0]}: {message}',
                                   t_fail)
+        if self.noise is not None:
+            states = self.noise.measure(states, self._rng)
         return states

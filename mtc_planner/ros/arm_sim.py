@@ -61,6 +61,13 @@ as fast as possible anyway (a Python subscriber receives a few per cent of it); 
 that need every state should read ``executed_trajectory`` (the learning controller's
 ``measurement: executed_trajectory``). In real time every sample is published.
 
+Noise (parameters ``noise.*``, off by default, seeded by ``noise.seed``;
+:mod:`mtc_planner.core.noise`): sensor noise on the published (and recorded) joint angles and
+velocities, motor noise on the applied torque (signal-dependent, after Harris & Wolpert 1998,
+plus a floor) and a command delay in steps. ``joint_states`` and ``executed_trajectory``
+carry the noisy measurement, their ``effort`` the torque actually applied; the arm's own
+state stays true.
+
 Lifecycle: ``on_configure`` reads the parameters and creates the publishers, subscriptions and
 the service; ``on_activate`` starts the simulation thread; ``on_deactivate`` stops it;
 ``on_cleanup`` destroys what configure created. With ``autostart`` (default) the node
@@ -86,6 +93,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from mtc_planner.core.arm import Arm, ArmParams
 from mtc_planner.core.forces import Spring
+from mtc_planner.core.noise import NoiseConfig, NoiseModel, TorqueChannel
 from mtc_planner.core.plant import PlantLimits, simulate, warmup
 from mtc_planner.ros import convert
 from mtc_planner.ros.params import (
@@ -146,6 +154,18 @@ PARAMETERS = [
     ParamSpec('qos.depth', 1000, 'history depth of joint_states, hand_position and clock '
               '(reliable)', low=1, high=1_000_000, read_only=True),
     ParamSpec('autostart', True, 'configure and activate at start', read_only=True),
+    ParamSpec('noise.position', 0.0, 'sensor noise: standard deviation of the measured joint '
+              'angles (joint_states.position), rad', low=0.0, high=1.0),
+    ParamSpec('noise.velocity', 0.0, 'sensor noise: standard deviation of the measured joint '
+              'velocities (joint_states.velocity), rad/s', low=0.0, high=100.0),
+    ParamSpec('noise.torque_fraction', 0.0, 'motor noise: standard deviation of the applied '
+              'torque per unit |z| (Harris & Wolpert 1998), 1', low=0.0, high=10.0),
+    ParamSpec('noise.torque_floor', 0.0, 'motor noise: constant standard deviation of the '
+              'applied torque, N m', low=0.0, high=100.0),
+    ParamSpec('noise.delay_steps', 0, 'command delay: a torque is applied this many steps '
+              'after it is commanded, steps', low=0, high=100_000),
+    ParamSpec('noise.seed', 0, 'seed of the noise generator (np.random.default_rng), reset at '
+              'every configure', low=0, high=2 ** 31 - 1),
     *arm_specs('arm', 'simulated plant'),
 ]
 
@@ -176,6 +196,9 @@ class SimConfig:
     limits : PlantLimits
     depth : int
     autostart : bool
+    noise : NoiseModel
+        Sensor noise, motor noise and command delay (:mod:`mtc_planner.core.noise`).
+    noise_seed : int
 
     """
 
@@ -190,6 +213,8 @@ class SimConfig:
     limits: PlantLimits
     depth: int
     autostart: bool
+    noise: NoiseModel = NoiseConfig().resolved(2)
+    noise_seed: int = 0
 
     @property
     def dt(self):
@@ -242,7 +267,11 @@ def config_from_values(vals):
                      aux_every=int(vals['fast.aux_every']),
                      idle_period=1.0 / float(vals['idle_publish_rate']), arm=arm,
                      x0=np.concatenate([q0, np.zeros(2), z0]), limits=limits,
-                     depth=int(vals['qos.depth']), autostart=bool(vals['autostart']))
+                     depth=int(vals['qos.depth']), autostart=bool(vals['autostart']),
+                     noise=NoiseConfig(*(vals[f'noise.{name}'] for name in (
+                         'position', 'velocity', 'torque_fraction', 'torque_floor',
+                         'delay_steps'))).resolved(2, prefix='noise.'),
+                     noise_seed=int(vals['noise.seed']))
 
 
 class _Rollout:
@@ -304,6 +333,8 @@ class ArmSimNode(LifecycleNode):
         cfg = self._active_config
         warmup()  # compile (or load) the plant's kernel now, not on the first rollout
         self._x = cfg.x0.copy()
+        self._rng = np.random.default_rng(cfg.noise_seed)
+        self._channel = TorqueChannel(cfg.noise, self._x[4:], self._rng)
         self._t_ns = 0
         self._halted = ''
         self._setpoint = None
@@ -425,7 +456,7 @@ class ArmSimNode(LifecycleNode):
     def _run(self):
         cfg = self._active_config
         self._wall0 = None
-        self._publish_block(self._x[None], [self._t_ns], '')
+        self._publish_block(self._measure(self._x[None]), [self._t_ns], '')
         try:
             while self._running:
                 self._loop_once(cfg)
@@ -452,7 +483,7 @@ class ArmSimNode(LifecycleNode):
             self._advance_idle(cfg, cfg.block_steps)
         else:
             # As fast as possible and idle (or halted): re-publish the state as it is.
-            self._publish_block(self._x[None], [self._t_ns], '')
+            self._publish_block(self._measure(self._x[None]), [self._t_ns], '')
 
     def _handle(self, cfg, kind, payload, reply):
         if kind == 'stop':
@@ -503,10 +534,11 @@ class ArmSimNode(LifecycleNode):
         if self._rollout is not None:
             self._end_rollout(RolloutStatus.STATUS_PREEMPTED, 'preempted by a reset')
         self._x = x
+        self._channel.reset(x[4:])
         self._halted = ''
         self._setpoint = None
         self._wall0 = None
-        self._publish_block(self._x[None], [self._t_ns], '')
+        self._publish_block(self._measure(self._x[None]), [self._t_ns], '')
         return True, 'reset'
 
     def _start_rollout(self, cfg, traj):
@@ -534,10 +566,10 @@ class ArmSimNode(LifecycleNode):
         self._x[4:] = z[0]
         rollout = _Rollout(rollout_id, t_ns, z)
         rollout.start_ns = self._t_ns
-        rollout.states.append(self._x[None].copy())
+        rollout.states.append(self._measure(self._x[None].copy()))
         self._rollout = rollout
         self._setpoint = None
-        self._publish_block(self._x[None], [self._t_ns], rollout_id)
+        self._publish_block(rollout.states[0], [self._t_ns], rollout_id)
         rollout.published += 1
 
     def _profile_grid(self, cfg, traj):
@@ -572,7 +604,7 @@ class ArmSimNode(LifecycleNode):
         k0 = rollout.k
         k1 = min(k0 + cfg.block_steps, rollout.t_ns.size - 1)
         t_rel = rollout.t_ns[k0:k1 + 1]
-        res = simulate(cfg.arm, self._x, t_rel / _NS_PER_S, rollout.z[k0:k1 + 1],
+        res = simulate(cfg.arm, self._x, t_rel / _NS_PER_S, self._applied(rollout.z[k0:k1 + 1]),
                        dt=cfg.dt, limits=cfg.limits)
         states = res.states[1:]
         valid = states if res.success else states[np.all(np.isfinite(states), axis=1)]
@@ -580,6 +612,7 @@ class ArmSimNode(LifecycleNode):
         if valid.shape[0]:
             self._x = valid[-1].copy()
             self._t_ns = int(stamps[-1])
+            valid = self._measure(valid)
             rollout.states.append(valid)
             # Samples k0 + 1 ... of the rollout; its last one (the end or the last valid
             # state) is always published, so a reader sees where the arm stopped.
@@ -605,17 +638,33 @@ class ArmSimNode(LifecycleNode):
         target = z_now if self._setpoint is None else self._setpoint
         t_rel = np.arange(steps + 1, dtype=np.int64) * cfg.dt_ns
         z = np.vstack([z_now, np.repeat(target[None], steps, axis=0)])
-        res = simulate(cfg.arm, self._x, t_rel / _NS_PER_S, z, dt=cfg.dt, limits=cfg.limits)
+        res = simulate(cfg.arm, self._x, t_rel / _NS_PER_S, self._applied(z), dt=cfg.dt,
+                       limits=cfg.limits)
         states = res.states[1:]
         valid = states if res.success else states[np.all(np.isfinite(states), axis=1)]
         if valid.shape[0]:
             stamps = self._t_ns + t_rel[1:1 + valid.shape[0]]
             self._x = valid[-1].copy()
             self._t_ns = int(stamps[-1])
-            self._publish_block(valid, stamps, '')
+            self._publish_block(self._measure(valid), stamps, '')
         if not res.success:
             self._halted = res.message
             self.get_logger().error(f'{res.message}; the arm is halted until a reset')
+
+    def _applied(self, z):
+        """
+        Return the torque applied for the commands z (k + 1, 2), row 0 the arm's own torque.
+
+        Delay and motor noise (``noise.*``) act on the commands after row 0, which is the
+        torque state itself; without them z is returned as it is.
+        """
+        if not self._active_config.noise.motor:
+            return z
+        return np.vstack([self._x[4:], self._channel.play(z[1:])])
+
+    def _measure(self, states):
+        """Return the measurement of true states (m, 6): sensor noise on angles, velocities."""
+        return self._active_config.noise.measure(states, self._rng)
 
     def _end_rollout(self, status, message, executed=False):
         rollout, self._rollout = self._rollout, None
