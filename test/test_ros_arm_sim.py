@@ -260,7 +260,9 @@ def _set(sim, *params):
     (Parameter('arm.com', value=[0.11]), 'arm.com must have 2 entries'),
     (Parameter('initial_position', value=[0.5, 3.5]), 'within the position limits'),
     (Parameter('autostart', value=False), ''),
-], ids=['range', 'limits', 'arm', 'initial', 'read-only'])
+    (Parameter('noise.position', value=-1e-3), ''),
+    (Parameter('noise.velocity', value=math.nan), 'noise.velocity'),
+], ids=['range', 'limits', 'arm', 'initial', 'read-only', 'noise-negative', 'noise-nan'])
 def test_parameter_validation_rejects_bad_values(sim, param, reason):
     result = _set(sim, param)[0]
     assert not result.successful and reason in result.reason
