@@ -21,11 +21,15 @@ import numpy as np
 from mtc_planner.core.arm import Arm
 from mtc_planner.core.ilc import IlcProblem, IlcStatus, learn
 from mtc_planner.core.mtc import plan_min_torque_change
-from mtc_planner.core.plant import ModelPlant
+from mtc_planner.core.noise import NoiseConfig
+from mtc_planner.core.plant import ModelPlant, simulate
+from mtc_planner.core.problem import MovementProblem
+from mtc_planner.core.targets import MOVEMENTS
 
 from bench.harness import profile_top, summary, sweep_problem
 
-__all__ = ['learning_in_process', 'PATH_TOL_MM', 'COST_RTOL']
+__all__ = ['learning_in_process', 'learning_under_noise', 'PATH_TOL_MM', 'COST_RTOL',
+           'NOISE_TARGETS_MM']
 
 # The learned movement against the planner's optimum: hand path (mm) and C_T (relative).
 PATH_TOL_MM = 0.1
@@ -75,3 +79,69 @@ def learning_in_process(quick: bool = False) -> dict:
     if not quick:
         out['profile'] = profile_top(run, calls=1)
     return out
+
+
+# Issue 16's targets under sensor noise (rad and rad/s): sigma -> (terminal error, hand path
+# against the optimum), mm, medians over the seeds, the learned command played on the
+# noise-free arm; at most NOISE_ROLLOUTS rollouts.
+NOISE_TARGETS_MM = {1e-4: (0.2, 0.5), 1e-3: (2.0, 3.0)}
+NOISE_ROLLOUTS = 300
+# The free movements of core/targets.py in the horizontal plane (fig6b and fig9 repeat
+# fig3f and fig3b).
+FREE_MOVEMENTS = ('fig3b', 'fig3c', 'fig3d', 'fig3e', 'fig3f', 'fig4')
+# Motor noise of the third case: 5 % of |z| (Harris & Wolpert 1998), with sensor noise 1e-4.
+MOTOR_FRACTION = 0.05
+
+
+def _noisy_case(name: str, sigma: float, fraction: float, seeds) -> dict:
+    task = MOVEMENTS[name]
+    arm = Arm()
+    plan = plan_min_torque_change(MovementProblem(arm=arm, duration=task.duration,
+                                                  start=task.start, goal=task.goal))
+    q = plan.joint_positions
+    problem = IlcProblem(plan.t, _rest(arm, q[0]), _rest(arm, q[-1]), arm.forward_kinematics)
+    goal = arm.forward_kinematics(q[-1:])[0]
+    terminal, path, rollouts, statuses, measured = [], [], [], [], []
+    for seed in seeds:
+        plant = ModelPlant(arm, noise=NoiseConfig(position=sigma, velocity=sigma,
+                                                  torque_fraction=fraction), seed=seed)
+        with warnings.catch_warnings():
+            warnings.simplefilter('ignore', RuntimeWarning)
+            result = learn(plant, problem, measurement_noise=sigma)
+        hand = arm.forward_kinematics(simulate(arm, problem.x0, plan.t, result.x).states[:, :2])
+        terminal.append(1e3 * float(np.linalg.norm(hand[-1] - goal)))
+        path.append(1e3 * float(np.max(np.linalg.norm(hand - plan.hand, axis=1))))
+        rollouts.append(int(result.nrollouts))
+        statuses.append(result.status.name)
+        measured.append(1e3 * float(result.position_error))
+    return {'terminal_mm': float(np.median(terminal)), 'path_mm': float(np.median(path)),
+            'rollouts': int(np.max(rollouts)), 'measured_terminal_mm': float(np.median(measured)),
+            'statuses': statuses, 'terminal_mm_all': terminal, 'path_mm_all': path}
+
+
+def learning_under_noise(quick: bool = False) -> dict:
+    """
+    Return issue 16's figures: learning on a noisy arm, every free movement, several seeds.
+
+    Each case learns with ``learn(plant, problem, measurement_noise=sigma)`` on a
+    :class:`ModelPlant` with sensor noise sigma (rad, rad/s; and motor noise for the third
+    case) from alpha = 0, then plays the learned command on the noise-free arm.
+
+    Returns
+    -------
+    dict
+        ``cases``: {'sigma=..[,motor]': {movement: medians}}, and ``correct`` (every
+        movement within :data:`NOISE_TARGETS_MM` in at most :data:`NOISE_ROLLOUTS`).
+
+    """
+    seeds = range(2 if quick else 5)
+    movements = FREE_MOVEMENTS[:1] if quick else FREE_MOVEMENTS
+    cases, correct = {}, True
+    for sigma, fraction in ((1e-4, 0.0), (1e-3, 0.0), (1e-4, MOTOR_FRACTION)):
+        key = f'sigma={sigma:g}' + (f',motor={fraction:g}' if fraction else '')
+        cases[key] = {name: _noisy_case(name, sigma, fraction, seeds) for name in movements}
+        if not fraction:
+            terminal_tol, path_tol = NOISE_TARGETS_MM[sigma]
+            correct &= all(c['terminal_mm'] <= terminal_tol and c['path_mm'] <= path_tol
+                           and c['rollouts'] <= NOISE_ROLLOUTS for c in cases[key].values())
+    return {'cases': cases, 'seeds': len(seeds), 'correct': bool(correct)}

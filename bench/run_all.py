@@ -77,7 +77,7 @@ def run_solvers(quick: bool, numba: bool) -> dict:
 
 
 def _sections(quick: bool):
-    from bench.learning import learning_in_process
+    from bench.learning import learning_in_process, learning_under_noise
     from bench.minjerk_rate import minjerk_rates
     from bench import ros_bench
 
@@ -90,7 +90,8 @@ def _sections(quick: bool):
             ('minjerk', lambda: minjerk_rates(quick)),
             ('planner_node', lambda: ros_bench.planner_latency(quick)),
             ('simulator', lambda: ros_bench.simulator_speed(quick)),
-            ('learning', learning)]
+            ('learning', learning),
+            ('learning_noise', lambda: learning_under_noise(quick))]
 
 
 def _finite(value):

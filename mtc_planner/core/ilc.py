@@ -63,7 +63,7 @@ _Z0_RTOL = 1e-9
 _EPS_NOISE_FREE = 1e-6
 _MAX_ITER = 20
 
-# Learning under measurement noise (docs/ilc.md section 5). The perturbation of each state
+# Learning under measurement noise (docs/ilc.md section 6). The perturbation of each state
 # component is _EPS_GAIN * sigma^(1/3) in its units (the step that balances the O(eps^2)
 # bias of central differences against the noise sigma / eps), at least _EPS_MIN_RATIO *
 # sigma and at most _EPS_MAX; the torque components, measured without noise, get the angles'

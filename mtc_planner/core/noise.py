@@ -146,6 +146,7 @@ class NoiseModel:
         states : ndarray, shape (..., 3n)
             True states (theta rad, theta_dot rad/s, z N m).
         rng : numpy.random.Generator
+            Source of the noise.
 
         Returns
         -------
@@ -175,10 +176,12 @@ def apply_torque(model: NoiseModel, z: np.ndarray, rng: np.random.Generator) -> 
     Parameters
     ----------
     model : NoiseModel
+        The arm's noise.
     z : ndarray, shape (..., N, n)
         Commanded torque at the samples, N m; ``z[..., 0, :]`` is the arm's torque at the
         start (a state: neither delayed nor redrawn).
     rng : numpy.random.Generator
+        Source of the noise.
 
     Returns
     -------
@@ -206,9 +209,11 @@ class TorqueChannel:
     Parameters
     ----------
     model : NoiseModel
+        The arm's noise.
     z0 : array_like, shape (n,)
         Torque held at the start, N m (fills the delay line).
     rng : numpy.random.Generator
+        Source of the noise.
 
     """
 
@@ -248,4 +253,3 @@ def resolve_noise(noise: Optional[NoiseConfig], n: int) -> Optional[NoiseModel]:
     if not isinstance(model, NoiseModel) or model.n != n:
         raise ValueError(f'noise must be a NoiseConfig for {n} joints, got {noise!r}')
     return model if model.enabled else None
-
