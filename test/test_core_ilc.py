@@ -390,13 +390,18 @@ def test_learner_never_calls_the_arm_model(monkeypatch):
 
 
 def test_ilc_module_imports_no_model():
-    tree = ast.parse((ROOT / 'mtc_planner' / 'core' / 'ilc.py').read_text())
-    imported = {alias.name.split('.')[0] for node in ast.walk(tree)
-                if isinstance(node, ast.Import) for alias in node.names}
-    imported |= {node.module.split('.')[0] for node in ast.walk(tree)
-                 if isinstance(node, ast.ImportFrom) and node.module}
-    assert imported <= {'__future__', 'enum', 'time', 'warnings', 'dataclasses', 'typing',
-                        'numpy', 'scipy'}
+    allowed = {'__future__', 'enum', 'time', 'warnings', 'dataclasses', 'typing', 'numpy',
+               'scipy'}
+    # The learner and its via-point update (which it imports, and nothing else of the
+    # package).
+    for name in ('ilc.py', 'ilc_via.py'):
+        tree = ast.parse((ROOT / 'mtc_planner' / 'core' / name).read_text())
+        imported = {alias.name.split('.')[0] for node in ast.walk(tree)
+                    if isinstance(node, ast.Import) for alias in node.names}
+        imported |= {node.module if node.module.startswith('mtc_planner')
+                     else node.module.split('.')[0] for node in ast.walk(tree)
+                     if isinstance(node, ast.ImportFrom) and node.module}
+        assert imported <= allowed | {'mtc_planner.core.ilc_via'}, name
     # And at run time: learning on a closure plant loads neither the arm nor the plant module.
     script = textwrap.dedent('''
         import sys

@@ -46,6 +46,8 @@ import numpy as np
 from scipy.linalg import solve_triangular
 from scipy.optimize import OptimizeResult
 
+from mtc_planner.core.ilc_via import ViaUpdate, hand_jacobian, via_update
+
 __all__ = [
     'Plant', 'BatchPlant', 'IlcStatus', 'IlcProblem', 'IlcIteration', 'IlcResult',
     'IlcLearner', 'learn', 'torque_change_cost',
@@ -298,6 +300,11 @@ class IlcProblem:
         First command (for example minimum-jerk inverse dynamics, or a planner's plan);
         ``initial_torque[0]`` must equal ``x0[2n:]``. Default: ``alpha = 0``, i.e. the
         torque held constant at ``x0[2n:]``.
+    via : array_like, shape (m, d), optional
+        Hand via points, m, passed in order (:mod:`mtc_planner.core.ilc_via`).
+    via_times : array_like, shape (m,), optional
+        Their passage times, s, strictly inside ``t``; default free (optimal), as the
+        planner's.
 
     """
 
@@ -306,6 +313,8 @@ class IlcProblem:
     xf: np.ndarray
     hand: Callable[[np.ndarray], np.ndarray]
     initial_torque: Optional[np.ndarray] = None
+    via: Optional[np.ndarray] = None
+    via_times: Optional[np.ndarray] = None
 
     def __post_init__(self):
         t = np.array(self.t, dtype=float)
@@ -334,6 +343,23 @@ class IlcProblem:
                 raise ValueError(f'initial_torque[0] must equal the initial torque x0[2n:] = '
                                  f'{z0.tolist()}, got {z[0].tolist()}')
             object.__setattr__(self, 'initial_torque', z)
+        d = p.shape[1]
+        if self.via is not None:
+            via = np.array(self.via, dtype=float)
+            via = via[None] if via.ndim == 1 else via
+            if via.ndim != 2 or via.shape[1] != d or via.shape[0] == 0:
+                raise ValueError(f'via must have shape (m, {d}) with m >= 1, got '
+                                 f'{np.shape(self.via)}')
+            object.__setattr__(self, 'via', _as_array('via', via, via.shape))
+        if self.via_times is not None:
+            if self.via is None:
+                raise ValueError('via_times needs via points')
+            times = _as_array('via_times', np.ravel(self.via_times),
+                              (self.via.shape[0],))
+            if np.any(times <= t[0]) or np.any(times >= t[-1]) or np.any(np.diff(times) <= 0):
+                raise ValueError('via_times must be increasing and strictly inside '
+                                 f'({t[0]}, {t[-1]}) s, got {times.tolist()}')
+            object.__setattr__(self, 'via_times', times)
 
     @property
     def n(self) -> int:
@@ -374,6 +400,11 @@ class IlcIteration:
         Measured states.
     hand : ndarray, shape (N, d)
         Measured hand path, m.
+    via_error : float
+        Largest distance of the measured hand from a via point at its passage time, m
+        (0 without via points).
+    via_times : tuple of float
+        Passage times of this command, s (empty without via points).
 
     """
 
@@ -387,6 +418,8 @@ class IlcIteration:
     torque: np.ndarray = field(repr=False)
     states: np.ndarray = field(repr=False)
     hand: np.ndarray = field(repr=False)
+    via_error: float = 0.0
+    via_times: tuple = ()
 
 
 class IlcResult(OptimizeResult):
@@ -529,6 +562,7 @@ class IlcLearner:
         self._t_start = None
         self._status = None
         self._detail = ''
+        self._via_idx = self._initial_via() if problem.via is not None else []
         self._phase = 'descent'
         self._averaged = []
         self._dx_sum = None
@@ -582,7 +616,8 @@ class IlcLearner:
             return self._noisy_step(states)
         record = self._record(states[0])
         self._history.append(record)
-        if (record.position_error <= self.tol_position and record.state_error <= self.tol_state
+        if (max(record.position_error, record.via_error) <= self.tol_position
+                and record.state_error <= self.tol_state
                 and record.step <= self.tol_step):
             self._finish(IlcStatus.CONVERGED)
         elif record.iteration >= self.max_iter:
@@ -609,12 +644,13 @@ class IlcLearner:
                 record.step > _PLATEAU * previous:
             self._phase = 'average'
         if self._phase == 'average':
-            self._averaged.append(record.torque)
+            self._averaged.append((record.torque, list(self._via_idx)))
         per_update = (6 if self.difference == 'central' else 3) * self.problem.n + 1
         budget = self._rollouts + per_update + 1 + _VERIFY > self.max_rollouts
         if len(self._averaged) >= _AVERAGE or record.iteration >= self.max_iter or budget:
             if self._averaged:
-                self._z = np.mean(self._averaged, axis=0)
+                self._z = np.mean([z for z, _ in self._averaged], axis=0)
+                self._via_idx = list(np.mean([v for _, v in self._averaged], axis=0))
             self._phase = 'verify'
             return record
         self._update(states[0])
@@ -628,7 +664,7 @@ class IlcLearner:
         # The standard error of the mean terminal hand position: from the spread of the
         # runs (sensor and motor noise), never below what the stated sensor noise implies.
         self._error_std = max(spread, self.noise.hand_std) / np.sqrt(runs.shape[0])
-        bound = record.position_error + _CONFIDENCE * self._error_std
+        bound = max(record.position_error, record.via_error) + _CONFIDENCE * self._error_std
         detail = (f'terminal hand error {1e3 * record.position_error:.3g} mm '
                   f'+- {1e3 * self._error_std:.2g} mm (mean of {runs.shape[0]} rollouts) '
                   f'against the tolerance {1e3 * self.tol_position:.3g} mm')
@@ -668,7 +704,9 @@ class IlcLearner:
             nit=self._history[-1].iteration if self._history else 0,
             nrollouts=self._rollouts, wall_time=self._elapsed(),
             history=list(self._history), measurement_noise=np.array(self.measurement_noise),
-            tolerance=self.tol_position, position_error_std=self._error_std, **extras)
+            tolerance=self.tol_position, position_error_std=self._error_std,
+            via_times=np.array(self._history[-1].via_times if self._history else ()),
+            via_error=self._history[-1].via_error if self._history else np.nan, **extras)
 
     # -- internals ---------------------------------------------------------------------
 
@@ -728,7 +766,37 @@ class IlcLearner:
             state_error=float(np.linalg.norm(problem.xf - states[-1])),
             cost=torque_change_cost(problem.t, states[:, 2 * n:]),
             step=step, rollouts=self._rollouts, wall_time=self._elapsed(),
-            torque=np.array(self._z), states=np.array(states), hand=hand)
+            torque=np.array(self._z), states=np.array(states), hand=hand,
+            via_error=self._via_error(hand), via_times=self._via_times())
+
+    def _initial_via(self) -> list:
+        """Return the first passage samples: given, or along the straight segments."""
+        problem = self.problem
+        t = problem.t
+        if problem.via_times is not None:
+            times = problem.via_times
+        else:
+            n = problem.n
+            ends = np.asarray(problem.hand(np.stack([problem.x0[:n], problem.xf[:n]])))
+            points = np.vstack([ends[:1], problem.via, ends[1:]])
+            length = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0),
+                                                                     axis=1))])
+            times = t[0] + (t[-1] - t[0]) * length[1:-1] / length[-1]
+        # Passages as fractional sample indices (linear in time between samples).
+        return [float(np.clip(np.interp(tv, t, np.arange(t.size)), 2, t.size - 3))
+                for tv in times]
+
+    def _via_times(self) -> tuple:
+        t = self.problem.t
+        return tuple(float(np.interp(p, np.arange(t.size), t)) for p in self._via_idx)
+
+    def _via_error(self, hand: np.ndarray) -> float:
+        if self.problem.via is None:
+            return 0.0
+        k = np.arange(hand.shape[0])
+        at = np.stack([[np.interp(p, k, hand[:, j]) for j in range(hand.shape[1])]
+                       for p in self._via_idx])
+        return float(np.max(np.linalg.norm(at - self.problem.via, axis=1)))
 
     def _fundamental_matrix(self, nominal: np.ndarray) -> Optional[np.ndarray]:
         """Measure Dx(t) (N, 3n, 3n) by eq. A.7/A.8; None after ending the run on failure."""
@@ -804,7 +872,19 @@ class IlcLearner:
         correction = solve_triangular(r, solve_triangular(r, c, trans='T'))
         previous = self.alpha_start == 'previous' and np.all(np.isfinite(self._alpha))
         alpha = (self._alpha if previous else alpha_ls) + self.gamma * correction
-        u_new = q_mid.transpose(0, 2, 1) @ alpha
+        if problem.via is not None:
+            hand = np.asarray(problem.hand(nominal[:, :n]), dtype=float)
+            update = ViaUpdate(q_mid, self._dt, dx, u, self.gamma * c, hand,
+                               hand_jacobian(problem.hand, nominal[:, :n]), problem.via,
+                               self.gamma)
+            try:
+                u_new, self._via_idx = via_update(update, self._via_idx,
+                                                  free=problem.via_times is None)
+            except np.linalg.LinAlgError as exc:
+                self._finish(IlcStatus.NUMERICAL_FAILURE, f'via-point Gram matrix: {exc}')
+                return
+        else:
+            u_new = q_mid.transpose(0, 2, 1) @ alpha
         z_new = np.empty_like(self._z)
         z_new[0] = problem.x0[2 * n:]
         z_new[1:] = z_new[0] + np.cumsum(u_new * self._dt[:, None], axis=0)
