@@ -8,6 +8,9 @@
     eps: 1.0e-06               # rad, rad/s, N*m: initial-state perturbation of eq. A.7
     difference: forward        # forward (3n + 1 rollouts per iteration) or central (6n + 1)
     max_iterations: 20         # command updates per goal, at most
+    measurement_noise: [0.0]   # rad, rad/s: std of the measured angles and velocities (1 or 2n
+                               # values); above 0 the learner picks eps, differences and
+                               # iterations itself (docs/ilc.md section 6); goals may override
     tolerance:
       position: 0.0001         # m, terminal hand position error
       state: 0.001             # norm of X_f - X(t_f) over rad, rad/s, N*m

@@ -311,14 +311,13 @@ def test_parameter_validation_rejects_bad_values(system, name, value, reason):
 
 
 def test_goals_it_cannot_learn_are_reported(system):
-    via = goal_request('via')
-    via.via_points = [Point(x=0.0, y=0.4)]
+    via = goal_request('via-outside')
+    via.via_points = [Point(x=1.0, y=0.4)]
     nan = goal_request('nan', duration=math.nan)
     for request in (via, nan):
         system.goals[''].publish(request)
-    refused = system.wait_end('via')[-1]
+    refused = system.wait_end('via-outside')[-1]
     assert refused.state == IlcIteration.STATE_FAILED
-    assert refused.message.startswith('via_points: the learning controller learns '
-                                      'point-to-point movements only')
+    assert 'via_points[0]' in refused.message
     failed = system.wait_end('nan')[-1]
     assert failed.state == IlcIteration.STATE_FAILED and 'duration' in failed.message

@@ -12,7 +12,8 @@ positions into joint angles and to give the holding torque of X_f.
 Interface (names relative to the node's namespace):
 
 - subscribes ``ilc_goal`` (mtc_planner_msgs/PlanRequest: start, goal, duration,
-  sample_period, environment and arm of the *model*; via points are refused). Goals are
+  sample_period, environment and arm of the *model*, via points passed at free passage
+  times, ``measurement_noise`` overriding the parameter of that name). Goals are
   queued and learned one at a time, in order; a goal that cannot be queued or learned is
   reported, never dropped;
 - publishes ``ilc_iteration`` (mtc_planner_msgs/IlcIteration, reliable) after every iteration
@@ -64,7 +65,7 @@ from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from mtc_planner.core.ilc import IlcLearner, IlcProblem, IlcStatus
+from mtc_planner.core.ilc import IlcLearner, IlcProblem, IlcStatus, measurement_std
 from mtc_planner.ros import convert
 from mtc_planner.ros.convert import PlannerDefaults, RequestError
 from mtc_planner.ros.params import (
@@ -113,6 +114,11 @@ PARAMETERS = [
               '(3n + 1 rollouts per iteration) or central (6n + 1)',
               choices=('forward', 'central')),
     ParamSpec('max_iterations', 20, 'most command updates per goal', low=1, high=100_000),
+    ParamSpec('measurement_noise', [0.0], 'standard deviation of the measured joint angles '
+              '(rad) and velocities (rad/s): 1 value, or 2n (angles then velocities); above 0 '
+              'the learner chooses eps, the differences, smoothing and averaging itself '
+              '(docs/ilc.md section 6) and eps, difference and max_iterations do not apply; a '
+              'goal\'s PlanRequest.measurement_noise overrides it', low=0.0, high=1.0),
     ParamSpec('tolerance.position', 1e-4, 'terminal hand position tolerance, m',
               low=1e-12, high=1.0),
     ParamSpec('tolerance.state', 1e-3, 'tolerance on |X_f - X(t_f)| (norm over rad, rad/s, '
@@ -706,6 +712,8 @@ class IlcConfig:
     ----------
     learner : dict
         Keyword options of :class:`~mtc_planner.core.ilc.IlcLearner`.
+    measurement_noise : ndarray, shape (1,) or (2n,)
+        The default noise level of a goal, rad and rad/s.
     initial_command : str
         One of :data:`INITIAL_COMMANDS`.
     rollout_timeout, simulator_timeout, planner_timeout : float
@@ -722,6 +730,7 @@ class IlcConfig:
     """
 
     learner: dict
+    measurement_noise: np.ndarray
     initial_command: str
     rollout_timeout: float
     simulator_timeout: float
@@ -763,7 +772,14 @@ def config_from_values(vals):
                                duration=float(vals['duration']),
                                sample_period=float(vals['sample_period']),
                                max_duration=float(vals['max_duration']))
-    return IlcConfig(learner=learner, initial_command=vals['initial_command'],
+    noise = np.array(vals['measurement_noise'], dtype=float)
+    try:
+        measurement_std(noise, 2)
+    except ValueError as error:
+        raise ValueError(str(error).replace('measurement_noise', 'measurement_noise '
+                                            '(parameter)', 1)) from None
+    return IlcConfig(learner=learner, measurement_noise=noise,
+                     initial_command=vals['initial_command'],
                      rollout_timeout=float(vals['rollout_timeout']),
                      simulator_timeout=float(vals['simulator_timeout']),
                      planner_timeout=float(vals['planner.timeout']),
@@ -938,7 +954,7 @@ class IlcNode(LifecycleNode):
                 self._report(goal, IlcIteration.STATE_FAILED,
                              'unexpected failure of the learning controller (see its log)')
 
-    def _report(self, goal, state, message, record=None, rollouts=0):
+    def _report(self, goal, state, message, record=None, rollouts=0, learning=None):
         publisher = self._iteration_pub
         if not self.context.ok():
             # A signal shut the context down: the process is ending.
@@ -955,6 +971,11 @@ class IlcNode(LifecycleNode):
             msg.terminal_position_error = float(record.position_error)
             msg.terminal_state_error = float(record.state_error)
             msg.cost_torque_change = float(record.cost)
+            msg.via_times = [float(v) for v in record.via_times]
+        if learning is not None:
+            n = learning.problem.n
+            msg.measurement_noise = learning.measurement_noise[:2 * n].tolist()
+            msg.tolerance = float(learning.tol_position)
         msg.stamp = self.get_clock().now().to_msg()
         publisher.publish(msg)
 
@@ -965,9 +986,6 @@ class IlcNode(LifecycleNode):
         except RequestError as error:
             raise _GoalFailed(f'invalid goal: {error.message}') from None
         problem = spec.problem
-        if problem.n_via:
-            raise _GoalFailed('via_points: the learning controller learns point-to-point '
-                              'movements only (the terminal condition of eq. 5.4)')
         t = problem.sample_times()
         initial = None
         if cfg.initial_command != 'rest':
@@ -981,7 +999,25 @@ class IlcNode(LifecycleNode):
                 raise _GoalFailed(f'initial command: {error}') from None
             initial = self._fit_plan(plan, t, problem.x0)
         return IlcProblem(t, problem.x0, problem.xf, problem.arm.forward_kinematics,
-                          initial)
+                          initial, via=problem.via if problem.n_via else None)
+
+    @staticmethod
+    def _learner_options(goal, cfg, problem):
+        """Return the learner's options for a goal: its noise level, or the parameter's."""
+        noise = np.asarray(goal.msg.measurement_noise, dtype=float)
+        if noise.size == 0:
+            noise = cfg.measurement_noise
+        elif noise.size not in (1, 2 * problem.n):
+            raise ValueError(f'measurement_noise must have 1 or {2 * problem.n} entries, got '
+                             f'{noise.size}')
+        sigma = measurement_std(noise, problem.n)
+        options = dict(cfg.learner)
+        if np.any(sigma > 0):
+            # The learner chooses these from the noise level.
+            for name in ('eps', 'difference', 'max_iter'):
+                options.pop(name, None)
+            options['measurement_noise'] = sigma
+        return options
 
     @staticmethod
     def _fit_plan(plan, t, x0):
@@ -1020,7 +1056,12 @@ class IlcNode(LifecycleNode):
             log.error(f'goal {goal.goal_id}: {error}')
             self._report(goal, IlcIteration.STATE_FAILED, str(error))
             return
-        learner = IlcLearner(plant, problem, **cfg.learner)
+        try:
+            learner = IlcLearner(plant, problem, **self._learner_options(goal, cfg, problem))
+        except ValueError as error:
+            log.error(f'goal {goal.goal_id}: {error}')
+            self._report(goal, IlcIteration.STATE_FAILED, f'invalid goal: {error}')
+            return
         self._learner = learner
         if not self._running:
             learner.abort(self._cancel_reason)
@@ -1031,7 +1072,7 @@ class IlcNode(LifecycleNode):
                 if record is not None and not learner.done:
                     self._report(goal, IlcIteration.STATE_RUNNING,
                                  f'iteration {record.iteration}: command change '
-                                 f'{record.step:.3g}', record, learner.rollouts)
+                                 f'{record.step:.3g}', record, learner.rollouts, learner)
         finally:
             self._learner = None
         result = learner.result()
@@ -1042,12 +1083,13 @@ class IlcNode(LifecycleNode):
             state = _STATE_OF.get(result.status, IlcIteration.STATE_FAILED)
             message = result.message
         if record is not None and self.context.ok() and \
-                result.status in (IlcStatus.CONVERGED, IlcStatus.MAX_ITERATIONS):
+                result.status in (IlcStatus.CONVERGED, IlcStatus.MAX_ITERATIONS,
+                                  IlcStatus.NOISE_LIMITED):
             self._learned_pub.publish(convert.encode_joint_trajectory(
                 result.t - result.t[0], result.states[:, :2], result.states[:, 2:4], None,
                 result.x, frame_id=goal.goal_id,
                 stamp=self.get_clock().now().seconds_nanoseconds()))
-        self._report(goal, state, message, record, result.nrollouts)
+        self._report(goal, state, message, record, result.nrollouts, learner)
         if self.context.ok():
             log.info(f'goal {goal.goal_id}: {message} after {result.nit} iterations, '
                      f'{result.nrollouts} rollouts, {result.wall_time:.2f} s')
