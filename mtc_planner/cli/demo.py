@@ -21,7 +21,11 @@ Scenarios are run in order from :data:`SCENARIOS`; each is a function of a :clas
    the plan;
 3. ``learn_unknown_payload`` (learning controller): give the simulated arm 0.5 kg more than
    the models know (lifecycle reconfiguration), show the plan missing the goal open loop, and
-   learn the movement on the heavier arm.
+   learn the movement on the heavier arm;
+4. ``learn_noisy`` (learning controller): give the simulated arm sensor noise (1e-4 rad and
+   rad/s) and motor noise (``noise.*``), learn with the goal's ``measurement_noise``, and
+   print the terminal error, measured under noise and of the learned command played on the
+   noise-free model, against the noise level.
 
 Everything of a run goes to ``OUT/demo-YYYYmmdd-HHMMSS/``: ``summary.json``, the plot
 ``paths.png``, the nodes' logs under ``logs/`` and the recording under ``bag/``.
@@ -371,9 +375,12 @@ class Demo:
         self.spin_until(self.reset_client.service_is_ready, 'the reconfigured simulator')
 
     # ------------------------------------------------------------------ the learner
-    def learn(self, goal_id):
+    def learn(self, goal_id, measurement_noise=(), require_convergence=True):
         """
         Have the learning controller learn the movement; return its figures.
+
+        ``measurement_noise`` (rad, rad/s) goes in the goal; without
+        ``require_convergence`` a run that ends noise-limited is reported, not an error.
 
         Returns
         -------
@@ -406,14 +413,17 @@ class Demo:
                         'the learning controller on ilc_goal')
         self.spin_until(lambda: self.node.count_publishers('ilc_iteration') > 0,
                         'the learning controller on ilc_iteration')
-        publisher.publish(_request(self.movement, goal_id))
+        request = _request(self.movement, goal_id)
+        request.measurement_noise = [float(v) for v in measurement_noise]
+        publisher.publish(request)
 
         def final():
             return next((i for i in got['iterations'] if i.goal_id == goal_id
                          and i.state != IlcIteration.STATE_RUNNING), None)
 
         last = self.spin_until(final, f'the learning controller to finish {goal_id}')
-        if last.state != IlcIteration.STATE_CONVERGED:
+        if last.state != IlcIteration.STATE_CONVERGED and (
+                require_convergence or 'under the stated noise' not in last.message):
             raise DemoError(f'learning {goal_id} did not converge: {last.message}')
         learned = self.spin_until(lambda: got['learned'].get(goal_id),
                                   f'the learned trajectory of {goal_id}')
@@ -422,6 +432,8 @@ class Demo:
                 'wall_time': float(last.wall_time),
                 'terminal_error': float(last.terminal_position_error),
                 'cost_torque_change': float(last.cost_torque_change), 't': arrays.t,
+                'converged': last.state == IlcIteration.STATE_CONVERGED,
+                'message': last.message, 'effort': arrays.effort,
                 'hand': self.plant_arm().forward_kinematics(arrays.positions)}
 
     # ------------------------------------------------------------------ stopping
@@ -562,7 +574,7 @@ def learn(demo):
         learned - demo.plan.hand[:learned.shape[0]], axis=1)))
     demo.paths['learned on the simulator'] = (run['t'], learned, 'b:')
     return {
-        'scenario': 'learn', **{k: v for k, v in run.items() if k not in ('t', 'hand')},
+        'scenario': 'learn', **_figures(run),
         'max_distance_to_plan': deviation,
         'lines': [f'learned      in {run["iterations"]} iterations, {run["rollouts"]} rollouts, '
                   f'{run["wall_time"]:.1f} s: {1e3 * run["terminal_error"]:.4f} mm from the '
@@ -600,12 +612,67 @@ def learn_unknown_payload(demo):
     return {
         'scenario': 'learn_unknown_payload', 'extra_payload': EXTRA_PAYLOAD,
         'open_loop_final_error': miss,
-        **{k: v for k, v in run.items() if k not in ('t', 'hand')},
+        **_figures(run),
         'lines': [f'payload      +{EXTRA_PAYLOAD:g} kg on the simulated arm only: the plan misses '
                   f'the goal by {1e3 * miss:.2f} mm; learned in {run["iterations"]} '
                   f'iterations ({run["rollouts"]} rollouts, {run["wall_time"]:.1f} s) to '
                   f'{1e3 * run["terminal_error"]:.4f} mm'],
     }
+
+
+#: Noise of the simulated arm in :func:`learn_noisy`: sensor (rad and rad/s) and motor noise
+#: (standard deviation per unit |z|, after Harris & Wolpert 1998).
+NOISE_SENSOR = 1e-4
+NOISE_MOTOR = 0.01
+
+
+def _figures(run):
+    return {k: v for k, v in run.items() if k not in ('t', 'hand', 'effort')}
+
+
+def learn_noisy(demo):
+    """
+    Learn the movement on a noisy simulated arm, stating the noise level in the goal.
+
+    Returns
+    -------
+    dict
+        The noise, the terminal error measured under it and its standard error (m), the
+        terminal error and path deviation of the learned command played on the noise-free
+        model (m), iterations, rollouts, and the summary lines.
+
+    """
+    from mtc_planner.core.plant import simulate
+
+    m = demo.movement
+    demo.reconfigure_simulator(**{'payload_mass': m.payload_mass,
+                                  'noise.position': NOISE_SENSOR,
+                                  'noise.velocity': NOISE_SENSOR,
+                                  'noise.torque_fraction': NOISE_MOTOR})
+    try:
+        run = demo.learn(f'demo-{m.name}-noisy-learn', measurement_noise=[NOISE_SENSOR],
+                         require_convergence=False)
+    finally:
+        demo.reconfigure_simulator(**{'noise.position': 0.0, 'noise.velocity': 0.0,
+                                      'noise.torque_fraction': 0.0})
+    arm = demo.plant_arm()
+    q0 = demo.plan.q[0]
+    x0 = np.r_[q0, np.zeros(q0.size), run['effort'][0]]
+    played = arm.forward_kinematics(simulate(arm, x0, run['t'], run['effort']).states[:, :2])
+    clean = float(np.linalg.norm(played[-1] - np.asarray(m.goal)))
+    deviation = float(np.max(np.linalg.norm(played - demo.plan.hand[:played.shape[0]],
+                                            axis=1)))
+    demo.paths['learned on the noisy arm'] = (run['t'], played, 'c--')
+    verdict = 'converged' if run['converged'] else 'noise-limited'
+    return {
+        'scenario': 'learn_noisy', 'sensor_noise': NOISE_SENSOR, 'motor_noise': NOISE_MOTOR,
+        'noise_free_terminal_error': clean, 'noise_free_max_distance_to_plan': deviation,
+        **_figures(run),
+        'lines': [f'noisy arm    sensor {NOISE_SENSOR:g} rad, rad/s, motor {100 * NOISE_MOTOR:g} '
+                  f'% of |z|: {verdict} in {run["iterations"]} iterations '
+                  f'({run["rollouts"]} rollouts); measured {1e3 * run["terminal_error"]:.3f} '
+                  f'mm from the goal; played on the noise-free arm {1e3 * clean:.3f} mm, path '
+                  f'within {1e3 * deviation:.3f} mm of the plan']}
 
 
 @dataclass(frozen=True)
@@ -622,6 +689,7 @@ SCENARIOS = (
     Scenario('plan_and_play', plan_and_play),
     Scenario('learn', learn, ('planner', 'arm_sim', 'ilc')),
     Scenario('learn_unknown_payload', learn_unknown_payload, ('planner', 'arm_sim', 'ilc')),
+    Scenario('learn_noisy', learn_noisy, ('planner', 'arm_sim', 'ilc')),
 )
 #: Topics every scenario relies on the recorder to have before it starts.
 RECORDED_TOPICS = ('plan_result', 'joint_states', 'torque_profile', 'executed_trajectory',

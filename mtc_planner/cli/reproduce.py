@@ -334,6 +334,36 @@ def _draw_uno_fig9(fig_result, path, dpi):
     plt.close(fig)
 
 
+def _draw_uno_fig9_via(fig_result, path, dpi):
+    plt = _pyplot()
+    iters = fig_result.data['iterations']
+    opt = next(iter(fig_result.comparisons.values()))
+    cmap = plt.get_cmap('viridis')
+    fig, (ax, sp) = plt.subplots(1, 2, figsize=(10, 4.6))
+    for it in iters:
+        color = cmap(it['iteration'] / max(len(iters) - 1, 1))
+        ax.plot(it['hand'][:, 0], it['hand'][:, 1], '-', color=color, lw=1.1,
+                label=f'iteration {it["iteration"]}')
+        sp.plot(it['t'], it['speed'], '-', color=color, lw=1.1)
+        if np.isfinite(it['via_time']):
+            sp.axvline(it['via_time'], color=color, lw=0.5, ls=':')
+    ax.plot(opt.tc.position[:, 0], opt.tc.position[:, 1], 'k--', lw=0.8, label='optimum')
+    sp.plot(opt.tc.t, opt.tc.speed, 'k--', lw=0.8, label='optimum')
+    sp.axvline(opt.tc.via_times[0], color='k', lw=0.8, ls='--')
+    _targets(ax, ['T3', 'P1', 'T5'])
+    _path_axes(ax, 'hand paths of the learned commands')
+    ax.legend(fontsize=7, loc='best')
+    sp.set_xlabel('t (s)')
+    sp.set_ylabel('hand speed (m/s)')
+    sp.set_title('speed profiles (dotted: passage times)', fontsize=10)
+    sp.grid(alpha=0.3)
+    fig.suptitle('Learning T3 -> P1 -> T5 on the arm from alpha = 0 (free passage time)',
+                 fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+
+
 def _draw_fh_fig1(fig_result, path, dpi):
     plt = _pyplot()
     a, b = fig_result.comparisons['fh1a'], fig_result.comparisons['fh1b']
@@ -499,6 +529,7 @@ def _draw_sweep(fig_result, path, dpi):
 DRAW = {
     'uno_fig3': _draw_uno_fig3, 'uno_fig4': _draw_uno_fig4, 'uno_fig5': _draw_uno_fig5,
     'uno_fig6': _draw_uno_fig6, 'uno_fig7': _draw_uno_fig7, 'uno_fig9': _draw_uno_fig9,
+    'uno_fig9_via': _draw_uno_fig9_via,
     'fh_fig1': _draw_fh_fig1, 'fh_fig10a': _draw_fh_fig10a, 'fh_vmax': _draw_fh_vmax,
     'fh_fig11': _draw_fh_fig11, 'sweep': _draw_sweep,
 }

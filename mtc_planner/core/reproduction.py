@@ -1218,6 +1218,12 @@ def _uno_fig9(rep: Reproduction) -> FigureResult:
                         table, claims)
 
 
+def _uno_fig9_via(rep: Reproduction) -> FigureResult:
+    """Compute the learning figure of T3 -> P1 -> T5 (:mod:`.reproduction_learning`)."""
+    from mtc_planner.core.reproduction_learning import learned_via_figure
+    return learned_via_figure(rep)
+
+
 # ----------------------------------------------------------------------------- Flash & Hogan
 def _fh_fig1(rep: Reproduction) -> FigureResult:
     """Compute F&H Fig. 1: a point-to-point and a curved via-point movement."""
@@ -1586,6 +1592,7 @@ FIGURES = {
     'uno_fig6': ('Uno et al. Fig. 6', _uno_fig6),
     'uno_fig7': ('Uno et al. Fig. 7', _uno_fig7),
     'uno_fig9': ('Uno et al. Fig. 9', _uno_fig9),
+    'uno_fig9_via': ('Uno et al. Fig. 9, learned via point', _uno_fig9_via),
     'fh_fig1': ('Flash & Hogan Fig. 1', _fh_fig1),
     'fh_fig10a': ('Flash & Hogan Fig. 10A', _fh_fig10a),
     'fh_vmax': ('Flash & Hogan V_max = 1.875 A/t', _fh_vmax),
