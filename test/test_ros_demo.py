@@ -80,3 +80,12 @@ def test_ctrl_c_stops_every_child(tmp_path, ros_env):
     assert set(summary['stopped']) >= {'planner', 'arm_sim'}
     assert not [n for n, s in summary['stopped'].items() if _alive(s['pid'])]
     assert _stale_new_shm(before) == []
+
+
+@pytest.mark.parametrize('option, value', [('--sensor-noise', '-1e-4'),
+                                           ('--motor-noise', 'nan')])
+def test_bad_noise_options_name_the_option(option, value, capsys):
+    from mtc_planner.cli import demo
+
+    assert demo.main([f'{option}={value}']) == 2
+    assert option in capsys.readouterr().err

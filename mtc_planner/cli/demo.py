@@ -52,6 +52,7 @@ from typing import Callable
 import numpy as np
 
 from mtc_planner.core.arm import Arm
+from mtc_planner.core.noise import NoiseConfig
 from mtc_planner.core.targets import MOVEMENTS
 from mtc_planner.ros.dds_env import clean_stale_shm, local_ros_env
 
@@ -171,6 +172,8 @@ class Demo:
         self.plan = None
         self.paths = {}
         self.sim_payload = movement.payload_mass
+        # Sensor noise (rad, rad/s) and motor noise (per unit |z|) of learn_noisy.
+        self.noise = (NOISE_SENSOR, NOISE_MOTOR)
         self._rollouts = None
         self._learning = None
 
@@ -375,12 +378,13 @@ class Demo:
         self.spin_until(self.reset_client.service_is_ready, 'the reconfigured simulator')
 
     # ------------------------------------------------------------------ the learner
-    def learn(self, goal_id, measurement_noise=(), require_convergence=True):
+    def learn(self, goal_id, measurement_noise=(), require_convergence=True, timeout=None):
         """
         Have the learning controller learn the movement; return its figures.
 
         ``measurement_noise`` (rad, rad/s) goes in the goal; without
         ``require_convergence`` a run that ends noise-limited is reported, not an error.
+        ``timeout`` (s) bounds the run (default: the demo's timeout).
 
         Returns
         -------
@@ -421,7 +425,7 @@ class Demo:
             return next((i for i in got['iterations'] if i.goal_id == goal_id
                          and i.state != IlcIteration.STATE_RUNNING), None)
 
-        last = self.spin_until(final, f'the learning controller to finish {goal_id}')
+        last = self.spin_until(final, f'the learning controller to finish {goal_id}', timeout)
         if last.state != IlcIteration.STATE_CONVERGED and (
                 require_convergence or 'under the stated noise' not in last.message):
             raise DemoError(f'learning {goal_id} did not converge: {last.message}')
@@ -624,6 +628,9 @@ def learn_unknown_payload(demo):
 #: (standard deviation per unit |z|, after Harris & Wolpert 1998).
 NOISE_SENSOR = 1e-4
 NOISE_MOTOR = 0.01
+# The noisy run takes about 300 rollouts, 40 times the noise-free one: its timeout in units
+# of the demo's timeout.
+NOISY_RUN_TIMEOUTS = 10
 
 
 def _figures(run):
@@ -645,13 +652,14 @@ def learn_noisy(demo):
     from mtc_planner.core.plant import simulate
 
     m = demo.movement
+    sensor, motor = demo.noise
     demo.reconfigure_simulator(**{'payload_mass': m.payload_mass,
-                                  'noise.position': NOISE_SENSOR,
-                                  'noise.velocity': NOISE_SENSOR,
-                                  'noise.torque_fraction': NOISE_MOTOR})
+                                  'noise.position': float(sensor),
+                                  'noise.velocity': float(sensor),
+                                  'noise.torque_fraction': float(motor)})
     try:
-        run = demo.learn(f'demo-{m.name}-noisy-learn', measurement_noise=[NOISE_SENSOR],
-                         require_convergence=False)
+        run = demo.learn(f'demo-{m.name}-noisy-learn', measurement_noise=[sensor],
+                         require_convergence=False, timeout=NOISY_RUN_TIMEOUTS * demo.timeout)
     finally:
         demo.reconfigure_simulator(**{'noise.position': 0.0, 'noise.velocity': 0.0,
                                       'noise.torque_fraction': 0.0})
@@ -665,10 +673,10 @@ def learn_noisy(demo):
     demo.paths['learned on the noisy arm'] = (run['t'], played, 'c--')
     verdict = 'converged' if run['converged'] else 'noise-limited'
     return {
-        'scenario': 'learn_noisy', 'sensor_noise': NOISE_SENSOR, 'motor_noise': NOISE_MOTOR,
+        'scenario': 'learn_noisy', 'sensor_noise': sensor, 'motor_noise': motor,
         'noise_free_terminal_error': clean, 'noise_free_max_distance_to_plan': deviation,
         **_figures(run),
-        'lines': [f'noisy arm    sensor {NOISE_SENSOR:g} rad, rad/s, motor {100 * NOISE_MOTOR:g} '
+        'lines': [f'noisy arm    sensor {sensor:g} rad, rad/s, motor {100 * motor:g} '
                   f'% of |z|: {verdict} in {run["iterations"]} iterations '
                   f'({run["rollouts"]} rollouts); measured {1e3 * run["terminal_error"]:.3f} '
                   f'mm from the goal; played on the noise-free arm {1e3 * clean:.3f} mm, path '
@@ -719,6 +727,12 @@ def build_parser():
     parser.add_argument('--startup-timeout', type=float, default=300.0, metavar='S',
                         help='bound of the wait for the nodes to come up, s (default 300: a '
                              'first run compiles the solver kernels)')
+    parser.add_argument('--sensor-noise', type=float, default=NOISE_SENSOR, metavar='SIGMA',
+                        help='learn_noisy: std of the simulated arm\'s measured angles (rad) '
+                             f'and velocities (rad/s) (default {NOISE_SENSOR:g})')
+    parser.add_argument('--motor-noise', type=float, default=NOISE_MOTOR, metavar='FRACTION',
+                        help='learn_noisy: motor noise std per unit |z| (default '
+                             f'{NOISE_MOTOR:g})')
     parser.add_argument('--scenario', action='append', choices=[s.name for s in SCENARIOS],
                         help='run only this scenario (repeat for several; default: all, in '
                              'order)')
@@ -742,6 +756,13 @@ def main(argv=None):
             sys.stderr.write(f'mtc-demo: error: --{name.replace("_", "-")} must be positive, '
                              f'got {value}\n')
             return 2
+    for option, field, value in (('--sensor-noise', 'position', args.sensor_noise),
+                                 ('--motor-noise', 'torque_fraction', args.motor_noise)):
+        try:
+            NoiseConfig(**{field: value}).resolved(2)
+        except ValueError as error:
+            sys.stderr.write(f'mtc-demo: error: {option}: {error}\n')
+            return 2
     stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
     out_dir = Path(args.out).resolve() / f'demo-{stamp}'
     suffix = 1
@@ -750,6 +771,7 @@ def main(argv=None):
         suffix += 1
     previous_term = signal.signal(signal.SIGTERM, _on_sigterm)
     demo = Demo(out_dir, args.timeout, MOVEMENTS[args.movement])
+    demo.noise = (args.sensor_noise, args.motor_noise)
     status, summary = 1, {'out_dir': str(out_dir), 'scenarios': [], 'skipped': {},
                           'recording': None, 'plot': None}
     plot = out_dir / 'paths.png'
