@@ -32,9 +32,10 @@ def test_layer_never_imports_rclpy(layer):
 
 
 def test_the_learning_scheme_never_loads_the_arm_model():
+    # The learner and its via-point update only.
     code = ('import sys, mtc_planner.core.ilc\n'
             "print(sorted(m for m in sys.modules if m.startswith('mtc_planner.core.') "
-            "and m != 'mtc_planner.core.ilc'))\n")
+            "and m not in ('mtc_planner.core.ilc', 'mtc_planner.core.ilc_via')))\n")
     proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                           timeout=120)
     assert proc.returncode == 0, proc.stderr

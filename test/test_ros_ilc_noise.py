@@ -113,7 +113,8 @@ def _played(system, goal_id, plan):
             float(np.max(np.linalg.norm(hand - plan.hand, axis=1))))
 
 
-def test_learning_on_the_noisy_simulator_reaches_the_in_process_accuracy(system):
+def test_learning_on_the_noisy_simulator_reaches_the_in_process_accuracy(system,
+                                                                          record_property):
     movement = MOVEMENTS['fig3b']
     msgs = system.learn(goal_request('noisy', movement, measurement_noise=[SIGMA]))
     final = msgs[-1]
@@ -124,6 +125,9 @@ def test_learning_on_the_noisy_simulator_reaches_the_in_process_accuracy(system)
     if final.state == IlcIteration.STATE_FAILED:
         assert 'under the stated noise' in final.message
     terminal, path = _played(system, 'noisy', _optimum(movement))
+    for name, value in (('terminal_error_mm', 1e3 * terminal), ('path_mm', 1e3 * path),
+                        ('rollouts', final.rollouts), ('state', final.state)):
+        record_property(name, value)
     assert terminal < 0.2e-3 and path < 0.5e-3
 
 
@@ -136,11 +140,16 @@ def test_bad_measurement_noise_of_a_goal_is_reported(system):
 
 
 @pytest.mark.slow
-def test_via_point_goal_on_the_noisy_simulator(system):
+def test_via_point_goal_on_the_noisy_simulator(system, record_property):
     movement = MOVEMENTS['fig5b']
     plan = _optimum(movement)
     msgs = system.learn(goal_request('via', movement, measurement_noise=[SIGMA]))
     final = msgs[-1]
     assert len(final.via_times) == 1
+    path = _played(system, 'via', plan)[1]
+    for name, value in (('path_mm', 1e3 * path), ('via_time_s', final.via_times[0]),
+                        ('via_time_optimum_s', plan.via_times[0]),
+                        ('rollouts', final.rollouts)):
+        record_property(name, value)
     assert abs(final.via_times[0] - plan.via_times[0]) < 5e-3
-    assert _played(system, 'via', plan)[1] < 1e-3
+    assert path < 1e-3
