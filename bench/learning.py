@@ -144,4 +144,39 @@ def learning_under_noise(quick: bool = False) -> dict:
             terminal_tol, path_tol = NOISE_TARGETS_MM[sigma]
             correct &= all(c['terminal_mm'] <= terminal_tol and c['path_mm'] <= path_tol
                            and c['rollouts'] <= NOISE_ROLLOUTS for c in cases[key].values())
-    return {'cases': cases, 'seeds': len(seeds), 'correct': bool(correct)}
+    via = {'noise-free': _via_case(0.0, seeds[:1]), 'sigma=0.0001': _via_case(1e-4, seeds)}
+    correct &= (via['noise-free']['path_mm'] <= VIA_TARGETS_MM[0.0]
+                and via['noise-free']['via_time_error_ms'] <= VIA_TIME_MS
+                and via['noise-free']['rollouts'] <= VIA_ROLLOUTS
+                and via['sigma=0.0001']['path_mm'] <= VIA_TARGETS_MM[1e-4])
+    return {'cases': cases, 'via': via, 'seeds': len(seeds), 'correct': bool(correct)}
+
+
+# Issue 16's via-point targets (T3 -> P1 -> T5, 1 s): hand path against the planner's
+# optimum (mm) by sensor noise, passage time (ms) and rollouts noise-free.
+VIA_TARGETS_MM = {0.0: 0.1, 1e-4: 1.0}
+VIA_TIME_MS = 2.0
+VIA_ROLLOUTS = 60
+
+
+def _via_case(sigma: float, seeds) -> dict:
+    task = MOVEMENTS['fig5b']
+    arm = Arm()
+    plan = plan_min_torque_change(MovementProblem(arm=arm, duration=task.duration,
+                                                  start=task.start, goal=task.goal,
+                                                  via=task.via_array))
+    q = plan.joint_positions
+    problem = IlcProblem(plan.t, _rest(arm, q[0]), _rest(arm, q[-1]), arm.forward_kinematics,
+                         via=task.via_array)
+    path, times, rollouts = [], [], []
+    for seed in seeds:
+        plant = ModelPlant(arm, noise=NoiseConfig(position=sigma, velocity=sigma), seed=seed)
+        with warnings.catch_warnings():
+            warnings.simplefilter('ignore', RuntimeWarning)
+            result = learn(plant, problem, measurement_noise=sigma or None)
+        hand = arm.forward_kinematics(simulate(arm, problem.x0, plan.t, result.x).states[:, :2])
+        path.append(1e3 * float(np.max(np.linalg.norm(hand - plan.hand, axis=1))))
+        times.append(1e3 * abs(float(result.via_times[0]) - float(plan.via_times[0])))
+        rollouts.append(int(result.nrollouts))
+    return {'path_mm': float(np.median(path)), 'via_time_error_ms': float(np.median(times)),
+            'rollouts': int(np.max(rollouts)), 'path_mm_all': path}

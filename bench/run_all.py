@@ -17,6 +17,8 @@ Sections (issue 9, "What to measure"):
 5. ``learning``: the learning controller in process and over DDS (:mod:`bench.learning`,
    :func:`bench.ros_bench.learning_over_ros`);
 6. ``solvers.scaling``: solve time against output samples, via points and links.
+7. ``learning_noise``: learning on a noisy arm, every free movement over five seeds, and
+   the via-point movement (issue 16; :func:`bench.learning.learning_under_noise`).
 
 The document also holds the machine, the versions, the date, the commit measured, the wall
 time of every section and ``targets``, the verdicts of :func:`bench.verdicts.evaluate`. The

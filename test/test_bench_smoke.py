@@ -119,6 +119,14 @@ def test_learning_in_process_reaches_the_optimum():
     assert out['correct'], out
 
 
+def test_learning_under_noise_quick():
+    from bench.learning import learning_under_noise
+    out = learning_under_noise(quick=True)
+    assert out['correct'], out
+    assert set(out['cases']) == {'sigma=0.0001', 'sigma=0.001', 'sigma=0.0001,motor=0.05'}
+    assert out['via']['noise-free']['rollouts'] <= 60
+
+
 def test_summary_quartiles():
     s = harness.summary([0.001, 0.002, 0.003, 0.004, 0.005])
     assert (s['median_ms'], s['q1_ms'], s['q3_ms'], s['min_ms'], s['max_ms']) == \
