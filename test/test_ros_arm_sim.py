@@ -28,6 +28,7 @@ from trajectory_msgs.msg import JointTrajectory
 from mtc_planner.core.arm import Arm
 from mtc_planner.core.forces import Spring
 from mtc_planner.core.planner import plan
+from mtc_planner.core.plant import simulate
 from mtc_planner.core.problem import MovementProblem
 from mtc_planner.ros import convert
 from rosutil import RosHarness
@@ -344,3 +345,43 @@ def test_every_kth_joint_state_as_fast_as_possible(tmp_path):
         assert other.proc.stop(timeout=2.0) == 0, other.proc.describe()
     finally:
         other.close()
+
+
+def test_noise_parameters_give_noisy_measurements_and_the_applied_torque(tmp_path):
+    """noise.*: joint_states and executed_trajectory carry what the core noise model says."""
+    sigma, fraction = 1e-3, 0.05
+    noisy = Sim(tmp_path, 'noisy_sim', namespace='/noisy', real_time=False, **{
+        'noise.position': sigma, 'noise.velocity': 2 * sigma,
+        'noise.torque_fraction': fraction, 'noise.seed': 5})
+    try:
+        noisy.wait_active()
+        t = np.arange(0, 0.5001, 1e-3)
+        z = np.column_stack([0.3 + 0.2 * np.sin(np.pi * t), -0.4 + 0 * t])
+        runs = []
+        for k in range(2):
+            assert noisy.reset((0.5, 1.7), (0.0, 0.0), z[0]).success
+            status = noisy.play(f'noisy-{k}', t, z)
+            assert status.status == RolloutStatus.STATUS_DONE, status.message
+            runs.append(noisy.executed_of(f'noisy-{k}'))
+        streamed = noisy.graph.spin_until(
+            lambda: (lambda got: got if len(got) >= t.size else None)(
+                noisy.states_of('noisy-0')), 'the rollout\'s joint_states')
+        # The stream and the record are the same measurement.
+        assert np.array_equal(np.array([m.position for m in streamed]), runs[0].positions)
+        # The effort is the torque applied: the command with 5 % motor noise, row 0 the state.
+        effort = runs[0].effort
+        assert np.array_equal(effort[0], z[0])
+        rel = (effort[1:] - z[1:]) / np.abs(z[1:])
+        assert np.std(rel, axis=0) == pytest.approx([fraction] * 2, rel=0.15)
+        # Sensor noise: against the same applied torque played on the noise-free model.
+        noise = []
+        for run in runs:
+            exact = simulate(Arm(), np.r_[0.5, 1.7, 0.0, 0.0, z[0]], t, run.effort).states
+            noise.append(np.hstack([run.positions, run.velocities])[1:] - exact[1:, :4])
+        assert np.std(noise[0], axis=0) == pytest.approx([sigma] * 2 + [2 * sigma] * 2,
+                                                         rel=0.15)
+        # Independent between rollouts, and of the motor noise between them.
+        assert abs(np.corrcoef(noise[0][:, 0], noise[1][:, 0])[0, 1]) < 5 / np.sqrt(t.size)
+        assert not np.allclose(runs[0].effort, runs[1].effort)
+    finally:
+        noisy.close()
