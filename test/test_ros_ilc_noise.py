@@ -113,8 +113,8 @@ def _played(system, goal_id, plan):
             float(np.max(np.linalg.norm(hand - plan.hand, axis=1))))
 
 
-def test_learning_on_the_noisy_simulator_reaches_the_in_process_accuracy(system,
-                                                                          record_property):
+def test_learning_on_the_noisy_simulator_reaches_the_in_process_accuracy(
+        system, record_property):
     movement = MOVEMENTS['fig3b']
     msgs = system.learn(goal_request('noisy', movement, measurement_noise=[SIGMA]))
     final = msgs[-1]
