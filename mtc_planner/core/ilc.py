@@ -445,6 +445,15 @@ class IlcResult(OptimizeResult):
         Command updates made; ``nrollouts`` rollouts run; ``wall_time`` s.
     history : list of IlcIteration
         One entry per measured command (Fig. 9).
+    measurement_noise : ndarray, shape (3n,)
+        The noise level the command was learned at (rad, rad/s, N m; zeros: noise-free).
+    tolerance : float
+        Terminal hand position tolerance, m.
+    position_error_std : float
+        Standard error of ``position_error`` under noise (0 noise-free), m.
+    via_times, via_error
+        Passage times (m,), s, and the largest via-point error, m (empty and 0 without
+        via points).
 
     """
 
@@ -462,17 +471,18 @@ class IlcLearner:
         Movement and initial command.
     gamma : float
         Slowdown factor of the Newton correction, 0 < gamma <= 1 (Uno et al.: 0.4).
-    eps : float or array_like, shape (3n,)
-        Initial-state perturbations eps_j of eq. A.7 (rad, rad/s, N m), positive.
-    difference : {'forward', 'central'}
+    eps : float or array_like, shape (3n,), optional
+        Initial-state perturbations eps_j of eq. A.7 (rad, rad/s, N m), positive; default
+        1e-6, or chosen from ``measurement_noise``.
+    difference : {'forward', 'central'}, optional
         'forward' is eq. A.7 (3n + 1 rollouts per iteration); 'central' also moves from
         ``x0 - eps_j e_j`` (6n + 1 rollouts) and removes the O(eps) bias.
     alpha_start : {'least-squares', 'previous'}
         Where the Newton correction starts: the least-squares costate of the command just
         executed (converges), or the previous iteration's alpha, the literal reading of
         eq. 5.11 (kept to reproduce its slow convergence and divergence, docs/ilc.md).
-    max_iter : int
-        Maximum number of command updates.
+    max_iter : int, optional
+        Maximum number of command updates (default 20, under noise 60).
     tol_position : float
         Terminal hand position tolerance, m.
     tol_state : float
@@ -482,6 +492,15 @@ class IlcLearner:
     max_wall_time : float, optional
         Wall-time budget, s, checked before every plant call (a plant call itself must
         time out on its own).
+    measurement_noise : float or array_like, shape (2n,) or (3n,), optional
+        Standard deviation of the measured angles (rad) and velocities (rad/s) (and
+        torques, N m). Above zero the learner chooses eps (unless given), central
+        differences (unless given), smoothing of Dx, averaging of the iterates and a
+        verification by repeated rollouts (docs/ilc.md section 6); tol_state and tol_step
+        then do not apply, and a run whose verified terminal error does not meet
+        tol_position ends ``NOISE_LIMITED``.
+    max_rollouts : int, optional
+        Rollout budget (under noise, default 300).
 
     Notes
     -----
@@ -907,7 +926,8 @@ def learn(plant: Plant, problem: IlcProblem, **options) -> IlcResult:
         Movement and initial command.
     **options
         Keyword options of :class:`IlcLearner` (gamma, eps, difference, max_iter,
-        tol_position, tol_state, tol_step, max_wall_time); unknown names raise TypeError.
+        tol_position, tol_state, tol_step, max_wall_time, measurement_noise, max_rollouts);
+        unknown names raise TypeError.
 
     Returns
     -------
