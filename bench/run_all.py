@@ -17,6 +17,8 @@ Sections (issue 9, "What to measure"):
 5. ``learning``: the learning controller in process and over DDS (:mod:`bench.learning`,
    :func:`bench.ros_bench.learning_over_ros`);
 6. ``solvers.scaling``: solve time against output samples, via points and links.
+7. ``learning_noise``: learning on a noisy arm, every free movement over five seeds, and
+   the via-point movement (issue 16; :func:`bench.learning.learning_under_noise`).
 
 The document also holds the machine, the versions, the date, the commit measured, the wall
 time of every section and ``targets``, the verdicts of :func:`bench.verdicts.evaluate`. The
@@ -77,7 +79,7 @@ def run_solvers(quick: bool, numba: bool) -> dict:
 
 
 def _sections(quick: bool):
-    from bench.learning import learning_in_process
+    from bench.learning import learning_in_process, learning_under_noise
     from bench.minjerk_rate import minjerk_rates
     from bench import ros_bench
 
@@ -90,7 +92,8 @@ def _sections(quick: bool):
             ('minjerk', lambda: minjerk_rates(quick)),
             ('planner_node', lambda: ros_bench.planner_latency(quick)),
             ('simulator', lambda: ros_bench.simulator_speed(quick)),
-            ('learning', learning)]
+            ('learning', learning),
+            ('learning_noise', lambda: learning_under_noise(quick))]
 
 
 def _finite(value):

@@ -21,7 +21,11 @@ Scenarios are run in order from :data:`SCENARIOS`; each is a function of a :clas
    the plan;
 3. ``learn_unknown_payload`` (learning controller): give the simulated arm 0.5 kg more than
    the models know (lifecycle reconfiguration), show the plan missing the goal open loop, and
-   learn the movement on the heavier arm.
+   learn the movement on the heavier arm;
+4. ``learn_noisy`` (learning controller): give the simulated arm sensor noise (1e-4 rad and
+   rad/s) and motor noise (``noise.*``), learn with the goal's ``measurement_noise``, and
+   print the terminal error, measured under noise and of the learned command played on the
+   noise-free model, against the noise level.
 
 Everything of a run goes to ``OUT/demo-YYYYmmdd-HHMMSS/``: ``summary.json``, the plot
 ``paths.png``, the nodes' logs under ``logs/`` and the recording under ``bag/``.
@@ -48,6 +52,7 @@ from typing import Callable
 import numpy as np
 
 from mtc_planner.core.arm import Arm
+from mtc_planner.core.noise import NoiseConfig
 from mtc_planner.core.targets import MOVEMENTS
 from mtc_planner.ros.dds_env import clean_stale_shm, local_ros_env
 
@@ -167,6 +172,8 @@ class Demo:
         self.plan = None
         self.paths = {}
         self.sim_payload = movement.payload_mass
+        # Sensor noise (rad, rad/s) and motor noise (per unit |z|) of learn_noisy.
+        self.noise = (NOISE_SENSOR, NOISE_MOTOR)
         self._rollouts = None
         self._learning = None
 
@@ -371,9 +378,13 @@ class Demo:
         self.spin_until(self.reset_client.service_is_ready, 'the reconfigured simulator')
 
     # ------------------------------------------------------------------ the learner
-    def learn(self, goal_id):
+    def learn(self, goal_id, measurement_noise=(), require_convergence=True, timeout=None):
         """
         Have the learning controller learn the movement; return its figures.
+
+        ``measurement_noise`` (rad, rad/s) goes in the goal; without
+        ``require_convergence`` a run that ends noise-limited is reported, not an error.
+        ``timeout`` (s) bounds the run (default: the demo's timeout).
 
         Returns
         -------
@@ -406,14 +417,17 @@ class Demo:
                         'the learning controller on ilc_goal')
         self.spin_until(lambda: self.node.count_publishers('ilc_iteration') > 0,
                         'the learning controller on ilc_iteration')
-        publisher.publish(_request(self.movement, goal_id))
+        request = _request(self.movement, goal_id)
+        request.measurement_noise = [float(v) for v in measurement_noise]
+        publisher.publish(request)
 
         def final():
             return next((i for i in got['iterations'] if i.goal_id == goal_id
                          and i.state != IlcIteration.STATE_RUNNING), None)
 
-        last = self.spin_until(final, f'the learning controller to finish {goal_id}')
-        if last.state != IlcIteration.STATE_CONVERGED:
+        last = self.spin_until(final, f'the learning controller to finish {goal_id}', timeout)
+        if last.state != IlcIteration.STATE_CONVERGED and (
+                require_convergence or 'under the stated noise' not in last.message):
             raise DemoError(f'learning {goal_id} did not converge: {last.message}')
         learned = self.spin_until(lambda: got['learned'].get(goal_id),
                                   f'the learned trajectory of {goal_id}')
@@ -422,6 +436,8 @@ class Demo:
                 'wall_time': float(last.wall_time),
                 'terminal_error': float(last.terminal_position_error),
                 'cost_torque_change': float(last.cost_torque_change), 't': arrays.t,
+                'converged': last.state == IlcIteration.STATE_CONVERGED,
+                'message': last.message, 'effort': arrays.effort,
                 'hand': self.plant_arm().forward_kinematics(arrays.positions)}
 
     # ------------------------------------------------------------------ stopping
@@ -562,7 +578,7 @@ def learn(demo):
         learned - demo.plan.hand[:learned.shape[0]], axis=1)))
     demo.paths['learned on the simulator'] = (run['t'], learned, 'b:')
     return {
-        'scenario': 'learn', **{k: v for k, v in run.items() if k not in ('t', 'hand')},
+        'scenario': 'learn', **_figures(run),
         'max_distance_to_plan': deviation,
         'lines': [f'learned      in {run["iterations"]} iterations, {run["rollouts"]} rollouts, '
                   f'{run["wall_time"]:.1f} s: {1e3 * run["terminal_error"]:.4f} mm from the '
@@ -600,12 +616,71 @@ def learn_unknown_payload(demo):
     return {
         'scenario': 'learn_unknown_payload', 'extra_payload': EXTRA_PAYLOAD,
         'open_loop_final_error': miss,
-        **{k: v for k, v in run.items() if k not in ('t', 'hand')},
+        **_figures(run),
         'lines': [f'payload      +{EXTRA_PAYLOAD:g} kg on the simulated arm only: the plan misses '
                   f'the goal by {1e3 * miss:.2f} mm; learned in {run["iterations"]} '
                   f'iterations ({run["rollouts"]} rollouts, {run["wall_time"]:.1f} s) to '
                   f'{1e3 * run["terminal_error"]:.4f} mm'],
     }
+
+
+#: Noise of the simulated arm in :func:`learn_noisy`: sensor (rad and rad/s) and motor noise
+#: (standard deviation per unit |z|, after Harris & Wolpert 1998).
+NOISE_SENSOR = 1e-4
+NOISE_MOTOR = 0.01
+# The noisy run takes about 300 rollouts, 40 times the noise-free one: its timeout in units
+# of the demo's timeout.
+NOISY_RUN_TIMEOUTS = 10
+
+
+def _figures(run):
+    return {k: v for k, v in run.items() if k not in ('t', 'hand', 'effort')}
+
+
+def learn_noisy(demo):
+    """
+    Learn the movement on a noisy simulated arm, stating the noise level in the goal.
+
+    Returns
+    -------
+    dict
+        The noise, the terminal error measured under it and its standard error (m), the
+        terminal error and path deviation of the learned command played on the noise-free
+        model (m), iterations, rollouts, and the summary lines.
+
+    """
+    from mtc_planner.core.plant import simulate
+
+    m = demo.movement
+    sensor, motor = demo.noise
+    demo.reconfigure_simulator(**{'payload_mass': m.payload_mass,
+                                  'noise.position': float(sensor),
+                                  'noise.velocity': float(sensor),
+                                  'noise.torque_fraction': float(motor)})
+    try:
+        run = demo.learn(f'demo-{m.name}-noisy-learn', measurement_noise=[sensor],
+                         require_convergence=False, timeout=NOISY_RUN_TIMEOUTS * demo.timeout)
+    finally:
+        demo.reconfigure_simulator(**{'noise.position': 0.0, 'noise.velocity': 0.0,
+                                      'noise.torque_fraction': 0.0})
+    arm = demo.plant_arm()
+    q0 = demo.plan.q[0]
+    x0 = np.r_[q0, np.zeros(q0.size), run['effort'][0]]
+    played = arm.forward_kinematics(simulate(arm, x0, run['t'], run['effort']).states[:, :2])
+    clean = float(np.linalg.norm(played[-1] - np.asarray(m.goal)))
+    deviation = float(np.max(np.linalg.norm(played - demo.plan.hand[:played.shape[0]],
+                                            axis=1)))
+    demo.paths['learned on the noisy arm'] = (run['t'], played, 'c--')
+    verdict = 'converged' if run['converged'] else 'noise-limited'
+    return {
+        'scenario': 'learn_noisy', 'sensor_noise': sensor, 'motor_noise': motor,
+        'noise_free_terminal_error': clean, 'noise_free_max_distance_to_plan': deviation,
+        **_figures(run),
+        'lines': [f'noisy arm    sensor {sensor:g} rad, rad/s, motor {100 * motor:g} '
+                  f'% of |z|: {verdict} in {run["iterations"]} iterations '
+                  f'({run["rollouts"]} rollouts); measured {1e3 * run["terminal_error"]:.3f} '
+                  f'mm from the goal; played on the noise-free arm {1e3 * clean:.3f} mm, path '
+                  f'within {1e3 * deviation:.3f} mm of the plan']}
 
 
 @dataclass(frozen=True)
@@ -622,6 +697,7 @@ SCENARIOS = (
     Scenario('plan_and_play', plan_and_play),
     Scenario('learn', learn, ('planner', 'arm_sim', 'ilc')),
     Scenario('learn_unknown_payload', learn_unknown_payload, ('planner', 'arm_sim', 'ilc')),
+    Scenario('learn_noisy', learn_noisy, ('planner', 'arm_sim', 'ilc')),
 )
 #: Topics every scenario relies on the recorder to have before it starts.
 RECORDED_TOPICS = ('plan_result', 'joint_states', 'torque_profile', 'executed_trajectory',
@@ -651,6 +727,12 @@ def build_parser():
     parser.add_argument('--startup-timeout', type=float, default=300.0, metavar='S',
                         help='bound of the wait for the nodes to come up, s (default 300: a '
                              'first run compiles the solver kernels)')
+    parser.add_argument('--sensor-noise', type=float, default=NOISE_SENSOR, metavar='SIGMA',
+                        help='learn_noisy: std of the simulated arm\'s measured angles (rad) '
+                             f'and velocities (rad/s) (default {NOISE_SENSOR:g})')
+    parser.add_argument('--motor-noise', type=float, default=NOISE_MOTOR, metavar='FRACTION',
+                        help='learn_noisy: motor noise std per unit |z| (default '
+                             f'{NOISE_MOTOR:g})')
     parser.add_argument('--scenario', action='append', choices=[s.name for s in SCENARIOS],
                         help='run only this scenario (repeat for several; default: all, in '
                              'order)')
@@ -674,6 +756,13 @@ def main(argv=None):
             sys.stderr.write(f'mtc-demo: error: --{name.replace("_", "-")} must be positive, '
                              f'got {value}\n')
             return 2
+    for option, field, value in (('--sensor-noise', 'position', args.sensor_noise),
+                                 ('--motor-noise', 'torque_fraction', args.motor_noise)):
+        try:
+            NoiseConfig(**{field: value}).resolved(2)
+        except ValueError as error:
+            sys.stderr.write(f'mtc-demo: error: {option}: {error}\n')
+            return 2
     stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
     out_dir = Path(args.out).resolve() / f'demo-{stamp}'
     suffix = 1
@@ -682,6 +771,7 @@ def main(argv=None):
         suffix += 1
     previous_term = signal.signal(signal.SIGTERM, _on_sigterm)
     demo = Demo(out_dir, args.timeout, MOVEMENTS[args.movement])
+    demo.noise = (args.sensor_noise, args.motor_noise)
     status, summary = 1, {'out_dir': str(out_dir), 'scenarios': [], 'skipped': {},
                           'recording': None, 'plot': None}
     plot = out_dir / 'paths.png'
