@@ -178,7 +178,7 @@ def test_a_torque_beyond_its_limit_aborts_and_halts_the_arm(sim):
     assert all(np.all(np.isfinite(m.position)) and np.all(np.isfinite(m.effort))
                for m in streamed)
     refused = sim.play('while-halted', t, np.tile(executed.effort[-1], (t.size, 1)))
-    assert refused.status == RolloutStatus.STATUS_ABORTED and 'halted' in refused.message
+    assert refused.status == RolloutStatus.STATUS_REJECTED and 'halted' in refused.message
     z0 = _hold(sim)
     assert sim.play('after-reset', t, np.tile(z0, (t.size, 1))).status == \
         RolloutStatus.STATUS_DONE
@@ -188,15 +188,15 @@ def test_profiles_that_cannot_be_played_are_rejected(sim):
     z0 = _hold(sim)
     t = np.arange(0, 0.1001, 1e-3)
     status = sim.play('jump', t, np.tile(z0 + [1.0, 0.0], (t.size, 1)))
-    assert status.status == RolloutStatus.STATUS_ABORTED and 'differs from' in status.message
+    assert status.status == RolloutStatus.STATUS_REJECTED and 'differs from' in status.message
     bad = np.tile(z0, (t.size, 1))
     bad[5, 0] = math.nan
     status = sim.play('nan', t, bad)
-    assert status.status == RolloutStatus.STATUS_ABORTED and 'finite' in status.message
+    assert status.status == RolloutStatus.STATUS_REJECTED and 'finite' in status.message
     status = sim.play('backwards', t[::-1].copy(), np.tile(z0, (t.size, 1)))
-    assert status.status == RolloutStatus.STATUS_ABORTED and 'increase' in status.message
+    assert status.status == RolloutStatus.STATUS_REJECTED and 'increase' in status.message
     status = sim.play('one-joint', t, z0[None, :1].repeat(t.size, axis=0))
-    assert status.status == RolloutStatus.STATUS_ABORTED and 'both joints' in status.message
+    assert status.status == RolloutStatus.STATUS_REJECTED and 'both joints' in status.message
 
 
 def test_a_reset_preempts_a_rollout(sim):

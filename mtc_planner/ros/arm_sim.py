@@ -18,10 +18,23 @@ Interface (names relative to the node's namespace):
   (empty otherwise);
 - subscribes ``torque_profile`` (trajectory_msgs/JointTrajectory): a whole feed-forward
   torque profile, the points' effort giving z(t) at their time_from_start (joints shoulder,
-  elbow, or unnamed in that order). It is played from the arm's state when it arrives
-  (usually just set by ``reset``) with z interpolated linearly onto the step grid; its first
-  torque must equal the arm's torque (within 1e-6 N m), since z is a state. The header's
-  frame_id is the *rollout id*;
+  elbow, or unnamed in that order), with z interpolated linearly onto the step grid. The
+  header's frame_id is the *rollout id*; its stamp says when the profile starts:
+
+  * zero: on arrival, from the arm's state then (usually just set by ``reset``: the
+    learning controller's rollouts);
+  * non-zero: at that simulation time (the hand-over). The simulator keeps playing the
+    current profile, or holds the idle arm (as fast as possible too: it integrates the idle
+    arm up to the stamp at once), exactly up to the stamp, ends the current profile there
+    with ``STATUS_PREEMPTED`` (its executed_trajectory up to the hand-over) and plays the new
+    one from the state reached, with no gap. A profile scheduled later replaces those
+    scheduled from its start on (they end ``STATUS_PREEMPTED`` with no sample). A start
+    already past by more than one step is refused at once with ``STATUS_REJECTED``, and the
+    current movement continues.
+
+  Either way the first torque must equal the arm's torque at the start (within 1e-6 N m),
+  since z is a state, otherwise the profile is refused (``STATUS_REJECTED``, the current
+  movement continues), as are malformed profiles and profiles for a halted arm;
 - subscribes ``torque_command`` (sensor_msgs/JointState, effort only): a streamed torque
   setpoint, reached by a linear ramp over one step and then held;
 - serves ``reset`` (mtc_planner_msgs/ResetArm): sets (theta, theta_dot, z); empty arrays keep
@@ -248,14 +261,24 @@ def config_from_values(vals):
 class _Rollout:
     """A torque profile being played: its grid, progress and the states it went through."""
 
-    def __init__(self, rollout_id, t_ns, z):
+    def __init__(self, rollout_id, t_ns, z, start_ns=0):
         self.id = rollout_id
         self.t_ns = t_ns          # (N,) int64, from the rollout's start
         self.z = z                # (N, 2) N m
         self.k = 0                # index of the last sample reached
-        self.start_ns = 0         # simulation time of sample 0
+        self.start_ns = start_ns  # simulation time of sample 0 (the stamp of a scheduled one)
         self.states = []          # blocks of (m, 6) states, sample 0 first
         self.published = 0        # joint_states published for this rollout
+
+    def split_at(self, t_ns):
+        """Make the simulation time `t_ns` (after sample k, before the end) a grid point."""
+        rel = t_ns - self.start_ns
+        idx = int(np.searchsorted(self.t_ns, rel))
+        if idx < self.t_ns.size and self.t_ns[idx] == rel:
+            return
+        z = [np.interp(rel, self.t_ns, self.z[:, j]) for j in range(self.z.shape[1])]
+        self.t_ns = np.insert(self.t_ns, idx, rel)
+        self.z = np.insert(self.z, idx, z, axis=0)
 
 
 class ArmSimNode(LifecycleNode):
@@ -283,6 +306,7 @@ class ArmSimNode(LifecycleNode):
         self._halted = ''
         self._setpoint = None
         self._rollout = None
+        self._scheduled = []      # _Rollouts waiting for their start, by start time
 
     @property
     def config(self):
@@ -308,6 +332,7 @@ class ArmSimNode(LifecycleNode):
         self._halted = ''
         self._setpoint = None
         self._rollout = None
+        self._scheduled = []
         self._commands = queue.Queue()
         stream = QoSProfile(depth=cfg.depth, reliability=ReliabilityPolicy.RELIABLE)
         overrides = QoSOverridingOptions.with_default_policies()
@@ -436,7 +461,9 @@ class ArmSimNode(LifecycleNode):
             self._running = False
 
     def _loop_once(self, cfg):
-        advancing = self._rollout is not None or (cfg.real_time and not self._halted)
+        # A scheduled profile makes even an idle arm as fast as possible advance to its start.
+        advancing = self._rollout is not None or (not self._halted and (
+            cfg.real_time or bool(self._scheduled)))
         timeout = 0.0 if advancing else cfg.idle_period
         try:
             command = self._commands.get(timeout=timeout) if timeout else \
@@ -453,9 +480,11 @@ class ArmSimNode(LifecycleNode):
         else:
             # As fast as possible and idle (or halted): re-publish the state as it is.
             self._publish_block(self._x[None], [self._t_ns], '')
+        self._hand_over(cfg)
 
     def _handle(self, cfg, kind, payload, reply):
         if kind == 'stop':
+            self._drop_scheduled('the simulator stopped')
             if self._rollout is not None:
                 self._end_rollout(RolloutStatus.STATUS_PREEMPTED, 'the simulator stopped')
             return
@@ -465,6 +494,7 @@ class ArmSimNode(LifecycleNode):
             reply[1].set()
             return
         if kind == 'setpoint':
+            self._drop_scheduled('preempted by a torque_command setpoint')
             if self._rollout is not None:
                 self._end_rollout(RolloutStatus.STATUS_PREEMPTED,
                                   'preempted by a torque_command setpoint')
@@ -473,10 +503,10 @@ class ArmSimNode(LifecycleNode):
                 self._advance_idle(cfg, 1)
             return
         if kind == 'bad_profile':
-            self._publish_status(payload[0], RolloutStatus.STATUS_ABORTED,
+            self._publish_status(payload[0], RolloutStatus.STATUS_REJECTED,
                                  f'torque_profile rejected: {payload[1]}', 0)
             return
-        self._start_rollout(cfg, payload)
+        self._receive_profile(cfg, payload)
 
     def _reset(self, cfg, request):
         parts = []
@@ -500,6 +530,7 @@ class ArmSimNode(LifecycleNode):
             return False, f'velocity {x[2:4].tolist()} rad/s exceeds limits.velocity'
         if np.any(np.abs(x[4:]) > torque):
             return False, f'effort {x[4:].tolist()} N m exceeds limits.torque'
+        self._drop_scheduled('preempted by a reset')
         if self._rollout is not None:
             self._end_rollout(RolloutStatus.STATUS_PREEMPTED, 'preempted by a reset')
         self._x = x
@@ -509,35 +540,77 @@ class ArmSimNode(LifecycleNode):
         self._publish_block(self._x[None], [self._t_ns], '')
         return True, 'reset'
 
-    def _start_rollout(self, cfg, traj):
+    def _reject(self, rollout_id, message):
+        self._publish_status(rollout_id, RolloutStatus.STATUS_REJECTED,
+                             f'torque_profile rejected: {message}', 0)
+
+    def _receive_profile(self, cfg, traj):
+        """Play a profile now (zero stamp), schedule it (a future stamp) or refuse it."""
         rollout_id = traj.frame_id
-        if self._rollout is not None:
-            self._end_rollout(RolloutStatus.STATUS_PREEMPTED,
-                              f'preempted by torque_profile {rollout_id!r}')
         try:
             t_ns, z = self._profile_grid(cfg, traj)
         except ValueError as error:
-            self._publish_status(rollout_id, RolloutStatus.STATUS_ABORTED,
-                                 f'torque_profile rejected: {error}', 0)
+            self._reject(rollout_id, str(error))
             return
         if self._halted:
-            self._publish_status(rollout_id, RolloutStatus.STATUS_ABORTED,
-                                 f'the arm is halted ({self._halted}); reset it first', 0)
+            self._reject(rollout_id, f'the arm is halted ({self._halted}); reset it first')
             return
-        if np.any(np.abs(z[0] - self._x[4:]) > PROFILE_TORQUE_ATOL):
-            self._publish_status(
-                rollout_id, RolloutStatus.STATUS_ABORTED,
-                f'torque_profile rejected: its first effort {z[0].tolist()} N m differs from '
-                f'the arm\'s torque {self._x[4:].tolist()} N m (z is a state: reset it first)',
-                0)
+        start_ns = traj.stamp[0] * _NS_PER_S + traj.stamp[1]
+        if start_ns == 0:
+            # Play on arrival: what was scheduled is replaced as well.
+            self._drop_scheduled(f'preempted by torque_profile {rollout_id!r}')
+            self._start_rollout(_Rollout(rollout_id, t_ns, z, self._t_ns))
             return
-        self._x[4:] = z[0]
-        rollout = _Rollout(rollout_id, t_ns, z)
+        if start_ns < self._t_ns - cfg.dt_ns:
+            self._reject(rollout_id, f'its start t = {start_ns / _NS_PER_S:.6f} s is already '
+                         f'past by {(self._t_ns - start_ns) / 1e6:.3f} ms (more than one '
+                         f'{cfg.dt_ns / 1e6:g} ms step; simulation time '
+                         f'{self._t_ns / _NS_PER_S:.6f} s); the current movement continues')
+            return
+        # Within one step of now: start now. A profile replaces those scheduled from its start.
+        rollout = _Rollout(rollout_id, t_ns, z, max(start_ns, self._t_ns))
+        keep = [r for r in self._scheduled if r.start_ns < rollout.start_ns]
+        self._drop_scheduled(f'replaced by torque_profile {rollout_id!r} starting earlier',
+                             [r for r in self._scheduled if r.start_ns >= rollout.start_ns])
+        self._scheduled = keep + [rollout]
+        self._hand_over(cfg)
+
+    def _drop_scheduled(self, reason, rollouts=None):
+        """End scheduled profiles (default all) that will not start, with no sample."""
+        rollouts = self._scheduled if rollouts is None else rollouts
+        for rollout in rollouts:
+            self._publish_status(rollout.id, RolloutStatus.STATUS_PREEMPTED,
+                                 f'{reason} before its start', 0)
+        self._scheduled = [r for r in self._scheduled if r not in rollouts]
+
+    def _hand_over(self, cfg):
+        """Start the first scheduled profile if the simulation has reached its start."""
+        if self._halted:
+            for rollout in self._scheduled:
+                self._reject(rollout.id, f'the arm halted ({self._halted}) before its start')
+            self._scheduled = []
+        if not self._scheduled or self._scheduled[0].start_ns > self._t_ns:
+            return
+        self._start_rollout(self._scheduled.pop(0), preempt='at its hand-over')
+
+    def _start_rollout(self, rollout, preempt='on arrival'):
+        z0 = rollout.z[0]
+        if np.any(np.abs(z0 - self._x[4:]) > PROFILE_TORQUE_ATOL):
+            # z is a state: the current movement goes on.
+            self._reject(rollout.id, f'its first effort {z0.tolist()} N m differs from the '
+                         f'arm\'s torque {self._x[4:].tolist()} N m at its start t = '
+                         f'{self._t_ns / _NS_PER_S:.6f} s (z is a state)')
+            return
+        if self._rollout is not None:
+            self._end_rollout(RolloutStatus.STATUS_PREEMPTED,
+                              f'preempted by torque_profile {rollout.id!r} {preempt} '
+                              f't = {self._t_ns / _NS_PER_S:.6f} s', executed=True)
+        self._x[4:] = z0
         rollout.start_ns = self._t_ns
         rollout.states.append(self._x[None].copy())
         self._rollout = rollout
         self._setpoint = None
-        self._publish_block(self._x[None], [self._t_ns], rollout_id)
+        self._publish_block(self._x[None], [self._t_ns], rollout.id)
         rollout.published += 1
 
     def _profile_grid(self, cfg, traj):
@@ -567,10 +640,23 @@ class ArmSimNode(LifecycleNode):
         z = np.column_stack([np.interp(tg, t, effort[:, j]) for j in range(2)])
         return grid, z
 
+    def _block_end(self, t_ns):
+        """Return the simulation time a block may reach: `t_ns`, or an earlier hand-over."""
+        if self._scheduled and self._scheduled[0].start_ns < t_ns:
+            return self._scheduled[0].start_ns
+        return t_ns
+
     def _advance_rollout(self, cfg):
         rollout = self._rollout
         k0 = rollout.k
         k1 = min(k0 + cfg.block_steps, rollout.t_ns.size - 1)
+        end_ns = self._block_end(rollout.start_ns + int(rollout.t_ns[k1]))
+        if end_ns < rollout.start_ns + rollout.t_ns[k1]:
+            # Stop exactly at the next profile's start, a grid point from now on.
+            rollout.split_at(end_ns)
+            k1 = int(np.searchsorted(rollout.t_ns, end_ns - rollout.start_ns))
+            if k1 <= k0:
+                return
         t_rel = rollout.t_ns[k0:k1 + 1]
         res = simulate(cfg.arm, self._x, t_rel / _NS_PER_S, rollout.z[k0:k1 + 1],
                        dt=cfg.dt, limits=cfg.limits)
@@ -584,7 +670,8 @@ class ArmSimNode(LifecycleNode):
             # Samples k0 + 1 ... of the rollout; its last one (the end or the last valid
             # state) is always published, so a reader sees where the arm stopped.
             rows = np.arange(valid.shape[0])
-            ends = not res.success or k0 + valid.shape[0] == rollout.t_ns.size - 1
+            ends = not res.success or k0 + valid.shape[0] == rollout.t_ns.size - 1 or \
+                self._block_end(self._t_ns + 1) == self._t_ns
             if cfg.joint_states_every > 1:
                 keep = (k0 + 1 + rows) % cfg.joint_states_every == 0
                 keep[-1] |= ends
@@ -604,6 +691,13 @@ class ArmSimNode(LifecycleNode):
         z_now = self._x[4:].copy()
         target = z_now if self._setpoint is None else self._setpoint
         t_rel = np.arange(steps + 1, dtype=np.int64) * cfg.dt_ns
+        # Up to a scheduled start at most (the last step shorter if it is off the grid).
+        end_rel = self._block_end(self._t_ns + int(t_rel[-1])) - self._t_ns
+        if end_rel <= 0:
+            return
+        if end_rel < t_rel[-1]:
+            t_rel = np.append(t_rel[t_rel < end_rel], end_rel)
+            steps = t_rel.size - 1
         z = np.vstack([z_now, np.repeat(target[None], steps, axis=0)])
         res = simulate(cfg.arm, self._x, t_rel / _NS_PER_S, z, dt=cfg.dt, limits=cfg.limits)
         states = res.states[1:]
@@ -632,8 +726,9 @@ class ArmSimNode(LifecycleNode):
                             samples=samples)
         msg.stamp.sec, msg.stamp.nanosec = divmod(self._t_ns, _NS_PER_S)
         self._status_pub.publish(msg)
-        if status == RolloutStatus.STATUS_ABORTED:
-            self.get_logger().warn(f'rollout {rollout_id!r} aborted: {message}')
+        if status in (RolloutStatus.STATUS_ABORTED, RolloutStatus.STATUS_REJECTED):
+            kind = 'aborted' if status == RolloutStatus.STATUS_ABORTED else 'rejected'
+            self.get_logger().warn(f'rollout {rollout_id!r} {kind}: {message}')
 
     def _encoders_for(self, frame_id):
         enc = self._encoders.get(frame_id)

@@ -690,7 +690,8 @@ class SimulatorPlant:
             raise SimulatorError(f'rollout {rollout_id}: {current.error}')
         status = current.status
         if status.status != RolloutStatus.STATUS_DONE:
-            kind = 'aborted' if status.status == RolloutStatus.STATUS_ABORTED else 'preempted'
+            kind = {RolloutStatus.STATUS_ABORTED: 'aborted',
+                    RolloutStatus.STATUS_REJECTED: 'rejected'}.get(status.status, 'preempted')
             raise SimulatorError(f'rollout {rollout_id} {kind} by the simulator: '
                                  f'{status.message}')
         return current
