@@ -16,7 +16,12 @@
     max_samples: 100000        # most trajectory samples a request may ask for
     max_queue: 10000           # requests waiting beyond this are answered at once with an error
     service_timeout: 60.0      # s, longest wait of a compute_plan / plan_movement caller
-    simulator_timeout: 2.0     # s, longest wait for the simulator's reset (goal topic)
+    goal:                      # the goal topic: goals taken over from the moving arm
+      lead: 0.06               # s, hand-over this long after the arm's time at the goal's arrival
+      transport: 0.025         # s, a plan ready later than the hand-over minus this is logged late
+      min_jerk_strategy: replan  # min-jerk goals: replan (from the state) or superpose (Flash & Henis)
+      state_timeout: 0.5       # s, no joint_states for this long: the arm is down, goals are refused
+      real_time_arm: true      # arm time = latest joint_states stamp + wall time since (false: stamp)
     qos:
       result_depth: 1000       # messages, history of plan_result (read-only)
     arm:                       # planning model: Uno, Kawato & Suzuki (1989) Table 1, shoulder then elbow

@@ -15,11 +15,14 @@ Interface (names relative to the node's namespace, so namespaces and remaps appl
 - serves ``compute_plan`` (mtc_planner_msgs/ComputePlan) and the ``plan_movement`` action
   (mtc_planner_msgs/PlanMovement: feedback with the solver's iterations and residuals, and
   cancellation);
-- subscribes ``goal`` (geometry_msgs/PointStamped, hand position m, z ignored): plans from
-  the arm's current posture (latest ``joint_states``) with the default model and duration,
-  publishes the plan, resets the simulator to the plan's initial state (service ``reset``,
-  mtc_planner_msgs/ResetArm) and sends the planned torques to it on ``torque_profile``
-  (JointTrajectory, frame_id = the request id ``goal-<n>``), which the simulator plays.
+- subscribes ``goal`` (geometry_msgs/PointStamped, hand position m, z ignored), ``joint_states``
+  (sensor_msgs/JointState, the measured arm) and ``rollout_status``
+  (mtc_planner_msgs/RolloutStatus), and publishes ``torque_profile`` (JointTrajectory,
+  effort = z N m, header stamp = the hand-over time, frame_id = the goal's id ``goal-<n>``):
+  each goal is taken over from the moving arm at a hand-over time a lead ahead, planned from
+  the arm's predicted state there with the default model and duration, and sent stamped to
+  start then; goals are coalesced to the newest, and the arm is never reset
+  (:mod:`mtc_planner.ros.goal_stream`).
 
 Every request, whatever its source, goes into one FIFO queue served by one worker thread, so
 answers come in the order requests arrived, a slow solve delays but never loses the requests
@@ -39,7 +42,6 @@ so the node is on the graph only once no request will pay for compilation.
 """
 
 from dataclasses import dataclass, replace
-import itertools
 import queue
 import threading
 import time
@@ -48,8 +50,8 @@ import warnings
 
 from geometry_msgs.msg import PointStamped
 from mtc_planner_msgs.action import PlanMovement
-from mtc_planner_msgs.msg import PlanRequest, PlanResult
-from mtc_planner_msgs.srv import ComputePlan, ResetArm
+from mtc_planner_msgs.msg import PlanRequest, PlanResult, RolloutStatus
+from mtc_planner_msgs.srv import ComputePlan
 import numpy as np
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
@@ -60,7 +62,6 @@ from rclpy.qos import (
     HistoryPolicy,
     QoSProfile,
     ReliabilityPolicy,
-    qos_profile_sensor_data,
 )
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import JointState
@@ -74,6 +75,7 @@ from mtc_planner.ros.convert import (
     PlanOutcome,
     RequestError,
 )
+from mtc_planner.ros.goal_stream import GoalStream, STRATEGIES
 from mtc_planner.ros.params import (
     ParamSpec,
     arm_params_from,
@@ -110,13 +112,49 @@ PARAMETERS = [
               'with an internal error instead of being queued', low=1, high=10_000_000),
     ParamSpec('service_timeout', 60.0, 'longest wait of a service or action caller for its '
               'answer, s', low=0.1, high=3600.0),
-    ParamSpec('simulator_timeout', 2.0, 'longest wait for the simulator\'s reset service '
-              '(goal topic), s', low=0.01, high=60.0),
+    ParamSpec('goal.lead', 0.06, 'goal topic: hand-over this long after the arm\'s time '
+              'when the goal arrives (planning plus transport), s', low=0.0, high=10.0),
+    ParamSpec('goal.transport', 0.025, 'goal topic: time a profile needs to reach the '
+              'arm and be taken up (DDS plus the simulator\'s block_steps lag); a plan ready '
+              'later than the hand-over minus this is logged as late, s', low=0.0, high=10.0),
+    ParamSpec('goal.min_jerk_strategy', 'replan', 'goal topic, model min-jerk: replan from '
+              'the arm\'s state (Hoff & Arbib) or superpose a second movement on the '
+              'executing one (Flash & Henis)', choices=STRATEGIES),
+    ParamSpec('goal.state_timeout', 0.5, 'goal topic: without joint_states for this long the '
+              'arm counts as down and goals are refused, s', low=0.001, high=3600.0),
+    ParamSpec('goal.real_time_arm', True, 'goal topic: the arm runs in real time (its time '
+              'is the latest joint_states stamp plus the wall time since); false: the stamp '
+              'alone (a simulator as fast as possible)'),
     ParamSpec('qos.result_depth', 1000, 'history depth of plan_result (reliable): answers a '
               'slow subscriber may fall behind by without losing one', low=1, high=1_000_000,
               read_only=True),
     *arm_specs('arm', 'planning model'),
 ]
+
+
+@dataclass(frozen=True)
+class GoalConfig:
+    """
+    The goal topic's parameters (``goal.*``, see :data:`PARAMETERS`).
+
+    Attributes
+    ----------
+    lead : float
+        s.
+    transport : float
+        s.
+    min_jerk_strategy : str
+    state_timeout : float
+        s.
+    real_time_arm : bool
+
+    """
+
+    lead: float
+    transport: float
+    min_jerk_strategy: str
+    state_timeout: float
+    real_time_arm: bool
 
 
 @dataclass(frozen=True)
@@ -133,7 +171,7 @@ class PlannerConfig:
     goal_tolerance : float
     max_queue : int
     service_timeout : float
-    simulator_timeout : float
+    goal : GoalConfig
     result_depth : int
 
     """
@@ -144,7 +182,7 @@ class PlannerConfig:
     goal_tolerance: float
     max_queue: int
     service_timeout: float
-    simulator_timeout: float
+    goal: 'GoalConfig'
     result_depth: int
 
     def solver_options(self, model, method):
@@ -182,7 +220,11 @@ def config_from_values(vals):
         defaults=defaults, tol=float(vals['solver.tol']), maxiter=int(vals['solver.maxiter']),
         goal_tolerance=float(vals['goal_tolerance']), max_queue=int(vals['max_queue']),
         service_timeout=float(vals['service_timeout']),
-        simulator_timeout=float(vals['simulator_timeout']),
+        goal=GoalConfig(lead=float(vals['goal.lead']),
+                        transport=float(vals['goal.transport']),
+                        min_jerk_strategy=vals['goal.min_jerk_strategy'],
+                        state_timeout=float(vals['goal.state_timeout']),
+                        real_time_arm=bool(vals['goal.real_time_arm'])),
         result_depth=int(vals['qos.result_depth']))
 
 
@@ -190,16 +232,18 @@ class _Job:
     """One request waiting for, or holding, its answer."""
 
     __slots__ = ('request', 'source', 'start_joints', 'is_cancelled', 'feedback', 'done',
-                 'outcome', 'stamp', 'execute', 'arrived')
+                 'outcome', 'stamp', 'arrived', 'plan_options', 'result')
 
-    def __init__(self, request, source, start_joints=None, is_cancelled=None, feedback=None,
-                 execute=False):
+    def __init__(self, request, source, start_joints=None, is_cancelled=None, feedback=None):
         self.request = request
         self.source = source
         self.start_joints = start_joints
         self.is_cancelled = is_cancelled or (lambda: False)
         self.feedback = feedback
-        self.execute = execute
+        # Goals: extra options of core plan() (the minimum-jerk take-over) and the core
+        # result kept for the next goal's superposition.
+        self.plan_options = {}
+        self.result = None
         self.done = threading.Event()
         self.outcome = None
         self.stamp = (0, 0)
@@ -225,8 +269,6 @@ class PlannerNode(Node):
         elapsed = warmup()
         self.get_logger().info(f'solver kernels ready in {elapsed:.2f} s')
         self._queue = queue.Queue()
-        self._goal_ids = itertools.count(1)
-        self._joint_state = None
         self._stopping = threading.Event()
         group = ReentrantCallbackGroup()
         overrides = QoSOverridingOptions.with_default_policies()
@@ -244,18 +286,21 @@ class PlannerNode(Node):
             JointTrajectory, 'torque_profile',
             QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
             qos_overriding_options=overrides)
-        self._reset_client = self.create_client(ResetArm, 'reset',
-                                                callback_group=group)
         self._worker = threading.Thread(target=self._serve, name='planner-worker', daemon=True)
         self._worker.start()
         self.create_subscription(
             PlanRequest, 'plan_request', self._on_request,
             QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
             callback_group=group)
-        self.create_subscription(PointStamped, 'goal', self._on_goal, 10,
+        self._goals = GoalStream(self, _Job)
+        self.create_subscription(PointStamped, 'goal', self._goals.on_goal, 10,
                                  callback_group=group)
-        self.create_subscription(JointState, 'joint_states',
-                                 self._on_joint_state, qos_profile_sensor_data,
+        self.create_subscription(JointState, 'joint_states', self._goals.on_joint_state,
+                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
+                                 callback_group=group, raw=True)
+        self.create_subscription(RolloutStatus, 'rollout_status',
+                                 self._goals.on_rollout_status,
+                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
                                  callback_group=group)
         self.create_service(ComputePlan, 'compute_plan', self._on_compute,
                             callback_group=group)
@@ -289,30 +334,6 @@ class PlannerNode(Node):
 
     def _on_request(self, msg):
         self._submit(_Job(msg, 'topic'))
-
-    def _on_joint_state(self, msg):
-        self._joint_state = msg
-
-    def _on_goal(self, msg):
-        posture = self._current_posture()
-        request = PlanRequest(request_id=f'goal-{next(self._goal_ids)}')
-        request.goal.x, request.goal.y = msg.point.x, msg.point.y
-        # The goal's inverse kinematics keeps the elbow on the side the arm is on.
-        if posture is not None and posture[1] < 0.0:
-            request.elbow = 'negative'
-        self._submit(_Job(request, 'goal', start_joints=posture, execute=True))
-
-    def _current_posture(self):
-        """Return the latest joint angles (rad, shoulder and elbow), or None."""
-        msg = self._joint_state
-        if msg is None:
-            return None
-        try:
-            q, _, _ = convert.joint_state_arrays(msg)
-        except ValueError as error:
-            self.get_logger().warn(f'ignoring joint_states: {error}')
-            return None
-        return q
 
     def _wait(self, job):
         if not job.done.wait(self._config.service_timeout):
@@ -363,8 +384,6 @@ class PlannerNode(Node):
                                               convert.STATUS_INTERNAL_ERROR,
                                               'unexpected planner failure (see its log)')
             self._publish(job, outcome)
-            if job.execute and outcome.ok and not self._stopping.is_set():
-                self._execute(outcome)
 
     def _answer(self, job):
         """Plan one job and return its checked outcome (never raises for a bad request)."""
@@ -373,11 +392,6 @@ class PlannerNode(Node):
         if job.is_cancelled():
             return PlanOutcome.failure(request_id, convert.STATUS_CANCELLED,
                                        'cancelled before planning started')
-        if job.source == 'goal' and job.start_joints is None:
-            return PlanOutcome.failure(
-                request_id, convert.STATUS_INVALID_REQUEST,
-                'start: the arm\'s current posture is unknown (no valid joint_states received '
-                'yet), so a goal cannot be planned from it')
         start = time.perf_counter()
         try:
             spec = convert.plan_spec_from_request(job.request, config.defaults,
@@ -386,7 +400,8 @@ class PlannerNode(Node):
             with warnings.catch_warnings():
                 # Non-convergence is the result's status, not a warning on the node's log.
                 warnings.simplefilter('ignore', RuntimeWarning)
-                result = plan(spec.problem, model=spec.model, **options)
+                result = plan(spec.problem, model=spec.model, **job.plan_options, **options)
+            job.result = result
         except RequestError as error:
             return PlanOutcome.failure(request_id, error.status, error.message,
                                        solve_time=time.perf_counter() - start)
@@ -405,14 +420,17 @@ class PlannerNode(Node):
         if job.is_cancelled():
             return outcome.with_status(convert.STATUS_CANCELLED,
                                        f'cancelled during planning ({outcome.message})')
-        return self._check_ends(spec.problem, outcome).checked()
+        # A superposition starts where the ongoing plan is, not at the predicted start.
+        superposed = getattr(result, 'takeover', '') == 'superpose'
+        return self._check_ends(spec.problem, outcome, check_start=not superposed).checked()
 
-    def _check_ends(self, problem, outcome):
+    def _check_ends(self, problem, outcome, check_start=True):
         """Downgrade a success whose hand path misses the requested end points."""
         if not outcome.ok or not outcome.hand.size:
             return outcome
-        miss = max(float(np.linalg.norm(outcome.hand[0] - problem.hand_start)),
-                   float(np.linalg.norm(outcome.hand[-1] - problem.hand_goal)))
+        miss = float(np.linalg.norm(outcome.hand[-1] - problem.hand_goal))
+        if check_start:
+            miss = max(miss, float(np.linalg.norm(outcome.hand[0] - problem.hand_start)))
         if not miss <= self._config.goal_tolerance:
             return outcome.with_status(
                 convert.STATUS_NOT_CONVERGED,
@@ -435,41 +453,11 @@ class PlannerNode(Node):
         sec, nanosec = self.get_clock().now().seconds_nanoseconds()
         return int(sec), int(nanosec)
 
-    def _execute(self, outcome):
-        """Reset the simulator to the plan's initial state and send it the planned torques."""
-        log = self.get_logger()
-        timeout = self._config.simulator_timeout
-        if not self._reset_client.wait_for_service(timeout_sec=timeout):
-            log.error(f'goal {outcome.request_id}: no simulator reset service within '
-                      f'{timeout} s; the plan is not executed')
-            return
-        request = ResetArm.Request(
-            position=outcome.q[0].tolist(), velocity=[0.0, 0.0], effort=outcome.z[0].tolist())
-        done = threading.Event()
-        future = self._reset_client.call_async(request)
-        future.add_done_callback(lambda _: done.set())
-        if not done.wait(timeout) or future.result() is None:
-            log.error(f'goal {outcome.request_id}: the simulator did not answer the reset '
-                      f'within {timeout} s; the plan is not executed')
-            return
-        if not future.result().success:
-            log.error(f'goal {outcome.request_id}: the simulator refused the reset: '
-                      f'{future.result().message}')
-            return
-        if self._profile_pub.get_subscription_count() == 0:
-            log.error(f'goal {outcome.request_id}: nothing subscribes to torque_profile; the '
-                      'plan is not executed')
-            return
-        self._profile_pub.publish(convert.encode_joint_trajectory(
-            outcome.t, outcome.q, outcome.qd, outcome.qdd, outcome.z,
-            frame_id=outcome.request_id, stamp=self._stamp()))
-        log.info(f'goal {outcome.request_id}: sent {outcome.t.size} torque samples '
-                 f'({outcome.t[-1]:.3f} s) to the simulator')
-
     # ------------------------------------------------------------------ shutdown
     def close(self):
         """Stop the worker after the job it is on (queued jobs get no answer)."""
         self._stopping.set()
+        self._goals.close()
         while True:
             try:
                 job = self._queue.get_nowait()
