@@ -12,6 +12,7 @@ the simulator and sends a goal to a planner without an arm.
 """
 
 import re
+import time
 
 from geometry_msgs.msg import Point, PointStamped
 from mtc_planner_msgs.msg import PlanResult, RolloutStatus
@@ -21,10 +22,11 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
 
 from mtc_planner.core.arm import Arm
 from mtc_planner.ros import convert
-from rosutil import RosHarness
+from rosutil import real_time_priority, RosHarness
 
 pytestmark = pytest.mark.ros
 
@@ -41,6 +43,11 @@ TORQUE_STEP = 0.1
 ACCELERATION = 200.0   # rad/s^2
 SLIP = 1e-3            # rad
 REACH = 1e-4           # m
+# The planner's lead and movement time here: generous, for a loaded machine (the defaults,
+# 0.06 s and 0.5 s, are measured for an unloaded one), so that the second goal of a double
+# step at 200 ms still lands inside the first movement.
+LEAD = 0.15            # s
+DURATION = 0.8         # s
 
 
 class Goals(RosHarness):
@@ -50,28 +57,47 @@ class Goals(RosHarness):
         super().__init__(root, 'goal_stream_test')
         self.results = {}
         self.statuses = {}
+        self.executed = {}
         self.samples = []
+        self.published = [0]   # DDS source timestamp (system time) of the latest sample, ns
         self.sent = 0
         self.node.create_subscription(PlanResult, 'plan_result', self._on_result, RELIABLE,
                                       raw=True)
         self.node.create_subscription(RolloutStatus, 'rollout_status', self._on_status,
                                       RELIABLE)
-        self.node.create_subscription(JointState, 'joint_states', self.samples.append,
-                                      RELIABLE, raw=True)
+        self.node.create_subscription(JointState, 'joint_states', self._on_state, RELIABLE,
+                                      raw=True)
+        self.node.create_subscription(
+            JointTrajectory, 'executed_trajectory',
+            lambda d: (lambda r: self.executed.setdefault(r.frame_id, r))(
+                convert.decode_joint_trajectory(d)), RELIABLE, raw=True)
         self.goals = self.node.create_publisher(PointStamped, 'goal', 10)
 
     def _on_result(self, data):
         outcome = convert.decode_plan_result(data)
         self.results.setdefault(outcome.request_id, outcome)
 
+    def _on_state(self, data, info):
+        self.samples.append(data)
+        self.published[0] = info['source_timestamp']
+
+    def arm_time_ns(self):
+        """Return the arm's time now: this process may lag the 1 kHz stream, not the clock."""
+        latest = convert.decode_joint_state(self.samples[-1]).stamp_ns
+        return latest + max(0, time.time_ns() - self.published[0])
+
     def _on_status(self, msg):
         self.statuses.setdefault(msg.rollout_id, msg)
 
     def start(self):
+        # The simulator keeps its 1 kHz with real-time priority where allowed (the cores are
+        # shared; it sleeps between samples). The planner has the lead.
         self.sim = self.group.start(self.group.module('mtc_planner.ros.arm_sim',
-                                                      real_time=True), name='arm_sim')
+                                                      real_time=True), name='arm_sim',
+                                    preexec_fn=real_time_priority)
         self.planner = self.group.start(self.group.module(
-            'mtc_planner.ros.planner', **{'goal.lead': 0.1}), name='planner')
+            'mtc_planner.ros.planner', duration=DURATION, **{'goal.lead': LEAD}),
+            name='planner')
         self.graph.spin_until(lambda: self.goals.get_subscription_count() > 0,
                               'the planner on goal', START_TIMEOUT)
         for topic in ('joint_states', 'rollout_status', 'plan_result'):
@@ -80,7 +106,8 @@ class Goals(RosHarness):
         self.graph.spin_until(lambda: self.node.count_subscribers('torque_profile') > 0,
                               'the simulator on torque_profile', START_TIMEOUT)
         # The planner hears the arm once a goal is answered with a plan.
-        self.graph.spin_until(lambda: len(self.samples) > 100, 'the arm\'s joint_states')
+        self.graph.spin_until(lambda: len(self.samples) > 100, 'the arm\'s joint_states',
+                              START_TIMEOUT)
 
     def send(self, point):
         """Publish a goal; return the id the planner gives it."""
@@ -112,10 +139,7 @@ class Goals(RosHarness):
         start_ns = start.start_stamp[0] * 10**9 + start.start_stamp[1]
 
         def reached():
-            if not self.samples:
-                return False
-            return convert.decode_joint_state(self.samples[-1]).stamp_ns >= \
-                start_ns + int(delay * 1e9)
+            return self.samples and self.arm_time_ns() >= start_ns + int(delay * 1e9)
 
         self.graph.spin_until(reached, f'{delay} s into {goal_id}')
         return start_ns
@@ -141,8 +165,14 @@ def goals(tmp_path_factory):
         goals.close()
 
 
-def check_smooth(stamps, states):
-    """Assert the arm moved smoothly through these samples (sorted by stamp)."""
+def check_smooth(stamps, states, complete=True):
+    """
+    Assert the arm moved smoothly through these samples.
+
+    ``complete``: every 1 ms step must be there (an executed_trajectory record); otherwise
+    (the joint_states this process received: a starved subscriber loses samples) only
+    consecutive samples are compared.
+    """
     order = np.argsort(stamps, kind='stable')
     stamps, states = stamps[order], states[order]
     same = np.flatnonzero(np.diff(stamps) == 0)
@@ -154,26 +184,52 @@ def check_smooth(stamps, states):
     keep[same + 1] = False
     stamps, states = stamps[keep], states[keep]
     dt = np.diff(stamps) / 1e9
-    assert np.all(dt == pytest.approx(1e-3, abs=1e-9)), 'joint_states lost or out of order'
+    step = np.abs(dt - 1e-3) < 1e-9
+    if complete:
+        assert np.all(step), 'samples missing or out of order'
+    assert np.count_nonzero(step) > 100, 'too few consecutive samples to check'
+    k = np.flatnonzero(step)
     q, qd, z = states[:, :2], states[:, 2:4], states[:, 4:]
-    accel = np.abs(np.diff(qd, axis=0)) / dt[:, None]
+    accel = np.abs(qd[k + 1] - qd[k]) / 1e-3
     assert accel.max() < ACCELERATION, f'joint acceleration {accel.max():.1f} rad/s^2'
-    slip = np.abs(np.diff(q, axis=0) - 0.5 * (qd[1:] + qd[:-1]) * dt[:, None])
+    slip = np.abs(q[k + 1] - q[k] - 0.5 * (qd[k + 1] + qd[k]) * 1e-3)
     assert slip.max() < SLIP, f'position change beyond the velocities by {slip.max():.3g} rad'
-    step = np.abs(np.diff(z, axis=0))
-    assert step.max() < TORQUE_STEP, f'torque step {step.max():.3g} N m'
-    return states
+    torque_step = np.abs(z[k + 1] - z[k])
+    assert torque_step.max() < TORQUE_STEP, f'torque step {torque_step.max():.3g} N m'
+
+
+def movement(goals, ids):
+    """Return (stamps ns, states) of the rollouts of `ids` that played, from their records."""
+    stamps, states = [], []
+    for goal_id in ids:
+        status = goals.status(goal_id)
+        if status.samples == 0:
+            continue
+        record = goals.graph.spin_until(lambda i=goal_id: goals.executed.get(i),
+                                        f'the executed_trajectory of {goal_id}')
+        start = record.stamp[0] * 10**9 + record.stamp[1]
+        stamps.append(start + np.round(record.t * 1e9).astype(np.int64))
+        states.append(np.hstack([record.positions, record.velocities, record.effort]))
+    return np.concatenate(stamps), np.vstack(states)
 
 
 def final_hand(goals, goal_id):
+    """Return where the hand ends the rollout of `goal_id` (which must end done), m."""
     status = goals.status(goal_id)
     assert status.status == RolloutStatus.STATUS_DONE, status.message
-    end_ns = status.stamp.sec * 10**9 + status.stamp.nanosec
+    _, states = movement(goals, [goal_id])
+    return Arm().forward_kinematics(states[-1, :2])
+
+
+def check_stream(goals, since_ns, until_ns):
+    """Check the joint_states this process received between two arm times."""
+    # This process may be seconds behind the stream on a loaded machine: let it catch up.
     goals.graph.spin_until(
-        lambda: any(convert.decode_joint_state(d).stamp_ns >= end_ns for d in goals.samples),
-        f'the last sample of {goal_id}')
-    stamps, states, _ = goals.states(end_ns)
-    return Arm().forward_kinematics(states[np.argmin(stamps), :2]), end_ns
+        lambda: convert.decode_joint_state(goals.samples[-1]).stamp_ns >= until_ns,
+        'the joint_states up to the end of the movement')
+    stamps, states, _ = goals.states(since_ns)
+    window = stamps <= until_ns
+    check_smooth(stamps[window], states[window], complete=False)
 
 
 @pytest.mark.parametrize('model', ['min-torque-change', 'min-jerk'])
@@ -185,17 +241,18 @@ def test_a_double_step_is_taken_over_smoothly(goals, model, delay):
     second = goals.send(B)
     outcome = goals.result(second)
     assert outcome.ok and outcome.model == model, outcome.message
-    hand, end_ns = final_hand(goals, second)
+    hand = final_hand(goals, second)
     assert np.linalg.norm(hand - B) < REACH, f'the hand ends {hand} m, goal {B}'
     preempted = goals.status(first)
     assert preempted.status == RolloutStatus.STATUS_PREEMPTED and \
         'hand-over' in preempted.message, preempted.message
     second_start = outcome.start_stamp[0] * 10**9 + outcome.start_stamp[1]
-    assert first_start + delay * 1e9 < second_start < end_ns
-    stamps, states, frames = goals.states(first_start - 50 * MS)
-    window = stamps <= end_ns
-    check_smooth(stamps[window], states[window])
-    assert first in frames and second in frames
+    stamps, states = movement(goals, [first, second])
+    # The second movement starts where the first is at the hand-over, during it.
+    assert first_start + delay * 1e9 < second_start < first_start + DURATION * 1e9
+    assert second_start in stamps.tolist()
+    check_smooth(stamps, states)
+    check_stream(goals, first_start - 50 * MS, stamps[-1])
 
 
 def test_ten_goals_in_a_burst_end_at_the_last(goals):
@@ -209,12 +266,14 @@ def test_ten_goals_in_a_burst_end_at_the_last(goals):
     superseded = [i for i, a in zip(ids, answers) if a.status == PlanResult.STATUS_SUPERSEDED]
     for goal_id in superseded:
         assert re.search(f'{goal_id} superseded by goal-', goals.log())
-    hand, end_ns = final_hand(goals, ids[-1])
+    hand = final_hand(goals, ids[-1])
     assert np.linalg.norm(hand - targets[-1]) < REACH
-    first_ok = next(i for i, a in zip(ids, answers) if a.ok)
-    start = goals.results[first_ok].start_stamp
-    stamps, states, _ = goals.states(start[0] * 10**9 + start[1] - 50 * MS)
-    check_smooth(stamps[stamps <= end_ns], states[stamps <= end_ns])
+    planned = [i for i, a in zip(ids, answers) if a.ok]
+    assert {goals.status(i).status for i in planned[:-1]} <= {
+        RolloutStatus.STATUS_PREEMPTED, RolloutStatus.STATUS_DONE}
+    stamps, states = movement(goals, planned)
+    check_smooth(stamps, states)
+    check_stream(goals, stamps[0] - 50 * MS, stamps[-1])
 
 
 def test_an_unreachable_second_goal_leaves_the_movement_running(goals):
@@ -224,32 +283,34 @@ def test_an_unreachable_second_goal_leaves_the_movement_running(goals):
     far = goals.send((0.9, 0.0))
     answer = goals.result(far)
     assert answer.status == PlanResult.STATUS_UNREACHABLE and 'unreachable' in answer.message
-    hand, _ = final_hand(goals, first)
+    hand = final_hand(goals, first)
     assert np.linalg.norm(hand - A) < REACH
     assert re.search(f'{far} not planned \\(unreachable: .*\\); the arm goes on', goals.log())
 
 
 def test_a_late_plan_is_logged_and_refused_or_played(goals):
     """With no lead the plan is late: logged; the simulator refuses it if its start passed."""
-    goals.set(model='min-torque-change', goal__lead=0.0)
+    goals.set(model='min-torque-change')
+    first = goals.send(B)
+    goals.wait_into(first, 0.0)
+    goals.set(goal__lead=0.0)
     try:
-        first = goals.send(B)
-        goals.wait_into(first, 0.05)
         late = goals.send(A)
-        assert goals.result(late).ok
-        status = goals.status(late)
+        answer = goals.result(late)
     finally:
-        goals.set(goal__lead=0.1)
+        goals.set(goal__lead=LEAD)
+    assert answer.ok, answer.message
+    status = goals.status(late)
     assert re.search(f'{late}: plan late: ready .* ms before its hand-over', goals.log())
     if status.status == RolloutStatus.STATUS_REJECTED:
         assert 'already past' in status.message
         goals.graph.spin_until(
             lambda: re.search(f'{late}: the simulator refused its torque profile',
                               goals.log()), 'the planner\'s log of the refusal')
-        hand, _ = final_hand(goals, first)
+        hand = final_hand(goals, first)
         assert np.linalg.norm(hand - B) < REACH
     else:
-        hand, _ = final_hand(goals, late)
+        hand = final_hand(goals, late)
         assert np.linalg.norm(hand - A) < REACH
 
 

@@ -30,7 +30,6 @@ Everything here runs on the goal thread or in subscription callbacks; the planni
 the node's (:meth:`PlannerNode._answer`), so goals are checked like every request.
 """
 
-from collections import deque
 from dataclasses import replace
 import itertools
 import threading
@@ -38,6 +37,9 @@ import time
 
 from mtc_planner_msgs.msg import PlanRequest, RolloutStatus
 import numpy as np
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
 
 from mtc_planner.core.arm import Arm
 from mtc_planner.core.handover import (
@@ -57,8 +59,6 @@ STRATEGIES = ('replan', 'superpose')
 _PIN_ATOL = 1e-7
 # Goal profiles kept for the prediction (the playing one and the ones scheduled after it).
 _KEEP = 8
-# Samples whose receipt delay estimates the arm's clock (about 2 s of a 1 kHz stream).
-_CLOCK_SAMPLES = 2000
 
 
 class _Executing:
@@ -93,11 +93,17 @@ class GoalStream:
         self._cond = threading.Condition()
         self._pending = None      # the newest goal job not yet planned
         self._stopping = False
-        self._measured = None     # (JointStateSample, monotonic receipt time, s)
-        # Receipt time minus stamp of recent samples, s: the smallest is the least delayed.
-        self._offsets = deque(maxlen=_CLOCK_SAMPLES)
+        self._measured = None     # (JointStateSample, publication time ns, receipt time ns)
         self._executing = []      # _Executing, oldest first
         self._lock = threading.Lock()
+        # The arm's state is taken when a goal needs it, from a node no executor spins: the
+        # planner spends nothing on the 1 kHz stream between goals.
+        self._reader = rclpy.create_node(f'{node.get_name()}_arm_state',
+                                         namespace=node.get_namespace(), context=node.context,
+                                         start_parameter_services=False)
+        self._states = self._reader.create_subscription(
+            JointState, 'joint_states', lambda _: None,
+            QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE), raw=True)
         self._warm_up()
         self._thread = threading.Thread(target=self._run, name='planner-goals', daemon=True)
         self._thread.start()
@@ -146,17 +152,28 @@ class GoalStream:
                 rid, convert.STATUS_SUPERSEDED,
                 f'superseded by {request.request_id} before it was planned'))
 
-    def on_joint_state(self, data):
-        """Keep the latest measured state (raw ``joint_states`` callback)."""
+    def _take_state(self):
+        """Take the newest ``joint_states`` sample, if one came since the last take."""
+        sub = self._states
+        taken = None
+        with sub.handle:
+            while True:
+                got = sub.handle.take_message(sub.msg_type, True)
+                if got is None:
+                    break
+                taken = got
+        if taken is None:
+            return
+        data, info = taken
         try:
             sample = convert.decode_joint_state(data)
         except ValueError:
             return
         if sample.position.size == 2 and sample.velocity.size == 2 and \
                 sample.effort.size == 2:
-            received = time.monotonic()
-            self._measured = (sample, received)
-            self._offsets.append(received - sample.stamp_ns / NS_PER_S)
+            now = time.time_ns()
+            self._measured = (sample, int(info.get('source_timestamp') or now),
+                              int(info.get('received_timestamp') or now))
 
     def on_rollout_status(self, msg):
         """Log refused goal profiles and forget them (``rollout_status`` callback)."""
@@ -180,6 +197,7 @@ class GoalStream:
             self._stopping = True
             self._cond.notify()
         self._thread.join(timeout=5.0)
+        self._reader.destroy_node()
 
     # ------------------------------------------------------------------ the goal thread
     def _run(self):
@@ -202,30 +220,26 @@ class GoalStream:
         """
         Return the estimated arm time now, ns, or None without a measurement.
 
-        In real time the simulator publishes each sample at its wall time (its clock and this
-        one are the machine's monotonic clock), so arm time = now - (receipt - stamp) of the
-        least delayed recent sample: a subscriber that falls behind the 1 kHz stream still
-        gets the arm's time right, and its stale state is integrated forward.
+        In real time the simulator publishes each sample at its wall time, so the arm's time
+        is the sample's stamp plus the system time elapsed since its publication (the DDS
+        source timestamp): no transport delay enters.
         """
         measured = measured or self._measured
         if measured is None:
             return None
-        sample = measured[0]
+        sample, published, _ = measured
         if not self._node.config.goal.real_time_arm:
             return sample.stamp_ns
-        try:
-            offset = min(self._offsets)
-        except ValueError:  # emptied meanwhile
-            offset = measured[1] - sample.stamp_ns / NS_PER_S
-        return max(sample.stamp_ns, int((time.monotonic() - offset) * NS_PER_S))
+        return sample.stamp_ns + max(0, time.time_ns() - published)
 
     def _no_arm(self, job):
         """Return why the goal cannot go to an arm now, or ''."""
         cfg = self._node.config.goal
+        self._take_state()
         measured = self._measured
         if measured is None:
             return 'no joint_states received from the arm yet'
-        age = time.monotonic() - measured[1]
+        age = (time.time_ns() - measured[2]) / NS_PER_S
         if age > cfg.state_timeout:
             return (f'no joint_states from the arm for {age:.2f} s (goal.state_timeout '
                     f'{cfg.state_timeout:g} s)')
@@ -287,6 +301,7 @@ class GoalStream:
         of the measured state).
         """
         log = self._node.get_logger()
+        self._take_state()
         sample = self._measured[0]
         now_ns = self.arm_time_ns()
         dt = cfg.defaults.sample_period

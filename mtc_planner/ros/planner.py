@@ -64,7 +64,6 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 from rclpy.qos_overriding_options import QoSOverridingOptions
-from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from mtc_planner.core.mtc import DEFAULT_METHOD, METHODS, warmup
@@ -295,9 +294,6 @@ class PlannerNode(Node):
         self._goals = GoalStream(self, _Job)
         self.create_subscription(PointStamped, 'goal', self._goals.on_goal, 10,
                                  callback_group=group)
-        self.create_subscription(JointState, 'joint_states', self._goals.on_joint_state,
-                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
-                                 callback_group=group, raw=True)
         self.create_subscription(RolloutStatus, 'rollout_status',
                                  self._goals.on_rollout_status,
                                  QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
