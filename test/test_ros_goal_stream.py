@@ -7,8 +7,9 @@ One planner and one real-time simulator serve the module (the planner's model is
 parameter). The simulator's joint_states are the oracle of smoothness: between consecutive
 samples the joint acceleration stays below 200 rad/s^2, every position change is what the
 velocities explain (trapezoid rule) to 1e-3 rad, the torque changes by less than
-``TORQUE_STEP`` a step, and the hand ends within 0.1 mm of the last goal. The last test stops
-the simulator and sends a goal to a planner without an arm.
+``TORQUE_STEP`` a step, and the hand ends within 0.1 mm of the last goal. A test of the simulator alone
+plays stamped profiles against the core plant; the last test stops the simulator and sends a
+goal to a planner without an arm.
 """
 
 import re
@@ -25,6 +26,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from mtc_planner.core.arm import Arm
+from mtc_planner.core.plant import simulate
 from mtc_planner.ros import convert
 from rosutil import real_time_priority, RosHarness
 
@@ -312,6 +314,55 @@ def test_a_late_plan_is_logged_and_refused_or_played(goals):
     else:
         hand = final_hand(goals, late)
         assert np.linalg.norm(hand - A) < REACH
+
+
+def test_stamped_profiles_hand_over_in_the_simulator_at_their_stamps(goals):
+    """
+    The simulator alone: a profile stamped ahead plays from its stamp; a second one stamped
+    during it takes over there; a start already past and a torque off the arm's are refused.
+
+    The oracle is the core plant run from the first profile's start: the records match it.
+    """
+    profiles = goals.node.create_publisher(JointTrajectory, 'torque_profile', RELIABLE)
+    goals.graph.spin_until(lambda: profiles.get_subscription_count() > 0, 'the simulator')
+    now = goals.arm_time_ns()
+    stamps, states, _ = goals.states(0)
+    x0 = states[np.argmax(stamps)]
+    t = np.arange(0, 0.4001, 1e-3)
+    z1 = x0[4:] + np.outer(np.sin(np.pi * t / 0.4) ** 2, [0.3, -0.2])
+    k = 150
+    z2 = z1[k] + np.outer(t, [-0.5, 0.4])
+    # Far enough ahead for both messages to arrive first, on the arm's 1 ms grid.
+    start1 = now + 300 * MS - (now - int(stamps.max())) % MS
+    start2 = start1 + k * MS
+
+    def send(rollout_id, z, start_ns):
+        profiles.publish(convert.encode_joint_trajectory(
+            t, z=z, frame_id=rollout_id, stamp=divmod(start_ns, 10**9)))
+
+    send('sim-first', z1, start1)
+    send('sim-second', z2, start2)
+    first, second = goals.status('sim-first'), goals.status('sim-second')
+    assert first.status == RolloutStatus.STATUS_PREEMPTED and 'hand-over' in first.message
+    assert first.samples == k + 1
+    assert second.status == RolloutStatus.STATUS_DONE, second.message
+    got_stamps, got = movement(goals, ['sim-first', 'sim-second'])
+    assert got_stamps[0] == start1 and got_stamps[k + 1] == start2
+    # What the arm did between the last sample before start1 and start1: held its torque.
+    hold = simulate(Arm(), x0, np.array([0.0, (start1 - stamps.max()) / 1e9]),
+                    np.tile(x0[4:], (2, 1)))
+    run1 = simulate(Arm(), hold.states[-1], t[:k + 1], z1[:k + 1])
+    run2 = simulate(Arm(), run1.states[-1], t, z2)
+    np.testing.assert_allclose(got, np.vstack([run1.states, run2.states]), rtol=0, atol=1e-9)
+    check_smooth(got_stamps, got)
+    # Refused: a start already past, and a first torque that is not the arm's.
+    send('sim-past', np.tile(got[-1, 4:], (t.size, 1)), start2)
+    refused = goals.status('sim-past')
+    assert refused.status == RolloutStatus.STATUS_REJECTED and 'already past' in refused.message
+    send('sim-jump', np.tile(got[-1, 4:] + 0.01, (t.size, 1)), goals.arm_time_ns() + 200 * MS)
+    refused = goals.status('sim-jump')
+    assert refused.status == RolloutStatus.STATUS_REJECTED and 'differs' in refused.message
+    goals.node.destroy_publisher(profiles)
 
 
 def test_a_goal_without_a_simulator_is_refused_with_a_reason(goals):
