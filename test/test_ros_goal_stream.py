@@ -4,12 +4,13 @@
 Goals while the arm moves: a real-time simulator and a planner, over DDS, never a reset.
 
 One planner and one real-time simulator serve the module (the planner's model is switched by
-parameter). The simulator's joint_states are the oracle of smoothness: between consecutive
-samples the joint acceleration stays below 200 rad/s^2, every position change is what the
-velocities explain (trapezoid rule) to 1e-3 rad, the torque changes by less than
-``TORQUE_STEP`` a step, and the hand ends within 0.1 mm of the last goal. A test of the simulator alone
-plays stamped profiles against the core plant; the last test stops the simulator and sends a
-goal to a planner without an arm.
+parameter). The simulator's records of the rollouts (executed_trajectory, every step) and the
+joint_states this process receives are the oracle of smoothness: between consecutive samples
+the joint acceleration stays below 200 rad/s^2, every position change is what the velocities
+explain (trapezoid rule) to 1e-3 rad, the torque changes by less than ``TORQUE_STEP`` a step,
+and the hand ends within 0.1 mm of the last goal. A test of the simulator alone plays stamped
+profiles against the core plant; the last test stops the simulator and sends a goal to a
+planner without an arm.
 """
 
 import re
