@@ -190,6 +190,28 @@ def _simulator(res) -> list:
     return ['### 4. Simulator', '', text, '']
 
 
+def _goals(res) -> list:
+    goals = res.get('goal_stream', {})
+    if 'error' in goals or not goals:
+        return ['### 4b. Goal stream', '', 'Not measured (see the results).', '']
+    lat = goals.get('latency', {})
+    rows = [(_num(r['lead_s'] * 1e3), r['goals'], r['late'],
+             _num(r.get('latency', {}).get('p50_ms')), _num(r.get('latency', {}).get('p99_ms')))
+            for r in goals.get('per_lead', [])]
+    safe = goals.get('safe_lead_s')
+    return ['### 4b. Goal stream', '',
+            'Goals published in this process to `planner_node`, each as soon as the previous '
+            "one's movement started, on a real-time `arm_sim_node`; latency from publishing "
+            "the goal to the simulator's first joint_states sample of the new profile (its DDS "
+            f"source timestamp). At the default `goal.lead` of "
+            f"{_num(goals.get('default_lead_s', 0) * 1e3)} ms: p50 **{_num(lat.get('p50_ms'))} "
+            f"ms**, p99 **{_num(lat.get('p99_ms'))} ms** ({lat.get('count')} goals, "
+            f"{goals.get('late_at_default')} late); the lead is in it by design. Shortest lead "
+            f"with no late plan in {goals.get('goals_per_lead')} goals: **"
+            f"{'none of those tried' if safe is None else _num(safe * 1e3) + ' ms'}**.", '']\
+        + _table(('lead ms', 'goals', 'late', 'latency p50 ms', 'latency p99 ms'), rows)
+
+
 def _learning(res) -> list:
     learn = res.get('learning', {})
     ip, ros = learn.get('in_process', {}), learn.get('over_ros', {})
@@ -232,7 +254,7 @@ def _scaling(res) -> list:
 def render(res: dict) -> str:
     """Return the markdown of the benchmark section for the results document ``res``."""
     lines = _header(res) + _targets(res) + _solvers(res) + _minjerk(res) + _node(res) \
-        + _simulator(res) + _learning(res) + _scaling(res)
+        + _simulator(res) + _goals(res) + _learning(res) + _scaling(res)
     return '\n'.join(lines).rstrip() + '\n'
 
 

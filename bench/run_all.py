@@ -80,6 +80,7 @@ def _sections(quick: bool):
     from bench.learning import learning_in_process
     from bench.minjerk_rate import minjerk_rates
     from bench import ros_bench
+    from bench.goal_bench import goal_latency
 
     def learning():
         return {'in_process': learning_in_process(quick),
@@ -90,6 +91,7 @@ def _sections(quick: bool):
             ('minjerk', lambda: minjerk_rates(quick)),
             ('planner_node', lambda: ros_bench.planner_latency(quick)),
             ('simulator', lambda: ros_bench.simulator_speed(quick)),
+            ('goal_stream', lambda: goal_latency(quick)),
             ('learning', learning)]
 
 

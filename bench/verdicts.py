@@ -180,6 +180,15 @@ def evaluate(res: dict) -> list:
                         f"{dec.get('joint_states_every')}th step: fast.joint_states_every)",
                         fac, bool(fac >= SIM_FACTOR),
                         'executed_trajectory still carries every step', 'x'))
+    goals = res.get('goal_stream', {})
+    if goals.get('per_lead'):
+        safe, lead = goals.get('safe_lead_s'), goals.get('default_lead_s')
+        out.append(_row('goal stream: the default goal.lead has no late plan (it is at least '
+                        'the safe lead measured)', None if safe is None else safe * 1e3,
+                        None if safe is None else bool(goals.get('late_at_default') == 0
+                                                       and lead >= safe),
+                        f"goal-to-motion p50 {goals.get('latency', {}).get('p50_ms', 0):.1f} ms "
+                        f'at the default lead of {lead * 1e3:g} ms', 'ms'))
     learn = res.get('learning', {})
     wall = learn.get('in_process', {}).get('wall', {}).get('median_ms')
     wall = None if wall is None else wall / 1e3

@@ -168,3 +168,13 @@ def test_simulator_executes_the_profile():
     from bench import ros_bench
     out = ros_bench.simulator_speed(duration=0.3, repeats=1)
     assert out['correct'], out['runs']
+
+
+@pytest.mark.ros
+def test_goal_stream_bench_measures_latency_and_a_lead():
+    from bench.goal_bench import goal_latency
+    out = goal_latency(goals_per_lead=2, leads=(0.2,))
+    # The hand-over is the lead after the goal: the latency cannot be shorter.
+    assert out['latency']['count'] == 2 and out['latency']['min_ms'] >= 1e3 * 0.06
+    assert out['per_lead'][0]['lead_s'] == 0.2
+    assert out['safe_lead_s'] in (None, 0.2)
