@@ -173,7 +173,7 @@ def test_refusals_and_samples_off_the_grid_raise(plants):
     t = np.arange(101) * 1e-3
     with pytest.raises(SimulatorError, match='refused the reset.*outside the position'):
         plant.rollout(np.r_[0.5, 4.0, 0.0, 0.0, 0.0, 0.0], t, np.zeros((t.size, 2)))
-    with pytest.raises(SimulatorError, match='aborted.*differs from'):
+    with pytest.raises(SimulatorError, match='rejected.*differs from'):
         plant.rollout(REST, t, np.ones((t.size, 2)))
     # 1.5 ms samples: the simulator steps at 1 ms, so every other sample time has no sample.
     off = np.arange(11) * 1.5e-3
