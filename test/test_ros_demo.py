@@ -80,3 +80,21 @@ def test_ctrl_c_stops_every_child(tmp_path, ros_env):
     assert set(summary['stopped']) >= {'planner', 'arm_sim'}
     assert not [n for n, s in summary['stopped'].items() if _alive(s['pid'])]
     assert _stale_new_shm(before) == []
+
+
+def test_demo_double_step_takes_the_moving_arm_over(tmp_path, ros_env):
+    proc = subprocess.run([sys.executable, '-m', 'mtc_planner.cli.demo', '--out',
+                           str(tmp_path), '--scenario', 'double_step'], env=ros_env,
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert proc.stdout.count('double step  ') == 2
+    folder, summary = _run_folder(tmp_path)
+    (scenario,) = summary['scenarios']
+    assert set(scenario['models']) == {'min-torque-change', 'min-jerk'}
+    for model, got in scenario['models'].items():
+        assert got['final_hand_error'] < 1e-4, model
+        assert got['max_joint_acceleration'] < 200.0 and got['max_torque_step'] < 0.1, model
+        assert 'hand-over' in got['first_rollout'], model
+    assert (folder / 'double_step.png').stat().st_size > 0
+    assert summary['recording'] and (folder / 'bag' / 'metadata.yaml').exists()
+    assert '/goal' in (folder / 'bag' / 'metadata.yaml').read_text()

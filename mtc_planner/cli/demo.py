@@ -21,10 +21,15 @@ Scenarios are run in order from :data:`SCENARIOS`; each is a function of a :clas
    the plan;
 3. ``learn_unknown_payload`` (learning controller): give the simulated arm 0.5 kg more than
    the models know (lifecycle reconfiguration), show the plan missing the goal open loop, and
-   learn the movement on the heavier arm.
+   learn the movement on the heavier arm;
+4. ``double_step``: the target jumps mid-movement (Flash & Henis 1991): the simulator is
+   reconfigured to run in real time in the free plane, a goal is published on ``goal`` and,
+   100 ms into its movement, a second one; the planner takes the moving arm over (no reset),
+   with each model; the executed hand paths and speeds go to ``double_step.png``.
 
-Everything of a run goes to ``OUT/demo-YYYYmmdd-HHMMSS/``: ``summary.json``, the plot
-``paths.png``, the nodes' logs under ``logs/`` and the recording under ``bag/``.
+Everything of a run goes to ``OUT/demo-YYYYmmdd-HHMMSS/``: ``summary.json``, the plots
+``paths.png`` (and ``double_step.png``), the nodes' logs under ``logs/`` and the recording
+under ``bag/``.
 
 Exit status: 0 when every scenario succeeded, 1 when one failed, 2 on invalid options,
 130 when interrupted.
@@ -608,6 +613,159 @@ def learn_unknown_payload(demo):
     }
 
 
+#: Double step: the first target and the second (m), and when the target jumps (s into the
+#: first movement).
+DOUBLE_STEP = ((-0.1, 0.32), (0.1, 0.42), 0.1)
+
+
+class _GoalStream:
+    """The demo's side of the planner's goal topic: goals, answers, rollouts, arm time."""
+
+    def __init__(self, demo):
+        from geometry_msgs.msg import PointStamped
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import JointState
+
+        from mtc_planner_msgs.msg import PlanResult
+        from mtc_planner.ros import convert
+
+        got, _ = demo._rollout_endpoints()
+        self.demo, self.got, self.sent, self.results = demo, got, 0, {}
+        self.latest = None   # (stamp ns, DDS source timestamp ns) of the newest sample
+        reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        demo.node.create_subscription(
+            PlanResult, 'plan_result', lambda d: (lambda o: self.results.setdefault(
+                o.request_id, o))(convert.decode_plan_result(d)), reliable, raw=True)
+        demo.node.create_subscription(
+            JointState, 'joint_states', lambda d, info: setattr(self, 'latest', (
+                convert.decode_joint_state(d).stamp_ns, info['source_timestamp'])),
+            reliable, raw=True)
+        self.pub = demo.node.create_publisher(PointStamped, 'goal', 10)
+        self._point = PointStamped
+        demo.spin_until(lambda: self.pub.get_subscription_count() > 0, 'the planner on goal')
+        if demo.bag_dir is not None:
+            # The recorder subscribes to a topic once it has a publisher: this one.
+            resolved = demo.node.resolve_topic_name('goal')
+            demo.spin_until(lambda: any(i.node_name == 'recorder' for i in
+                                        demo.node.get_subscriptions_info_by_topic(resolved)),
+                            'the recorder on goal')
+
+    def arm_time_ns(self):
+        """Return the arm's time now (a real-time simulator), ns, or 0 before any sample."""
+        if self.latest is None:
+            return 0
+        return self.latest[0] + max(0, time.time_ns() - self.latest[1])
+
+    def send(self, point):
+        """Publish a goal; return the id the planner gives it."""
+        msg = self._point()
+        msg.point.x, msg.point.y = point
+        self.pub.publish(msg)
+        self.sent += 1
+        return f'goal-{self.sent}'
+
+    def planned(self, goal_id):
+        """Return the goal's answer (DemoError if it was not planned)."""
+        from mtc_planner.ros import convert
+
+        result = self.demo.spin_until(lambda: self.results.get(goal_id),
+                                      f'the answer to {goal_id}')
+        if not result.ok:
+            raise DemoError(f'{goal_id} not planned ({convert.STATUS_NAMES.get(result.status)}):'
+                            f' {result.message}')
+        return result
+
+    def record(self, goal_id):
+        """Return the rollout's status and its executed (t from its start, states) record."""
+        from mtc_planner.ros import convert
+
+        self.demo.spin_until(lambda: goal_id in self.got['status'] and
+                             goal_id in self.got['executed'], f'the end of {goal_id}')
+        executed = convert.decode_joint_trajectory(self.got['executed'][goal_id])
+        start = executed.stamp[0] * 10**9 + executed.stamp[1]
+        return self.got['status'][goal_id], start, executed
+
+
+def _set_planner(demo, **parameters):
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+
+    client = demo.node.create_client(SetParameters, 'planner/set_parameters')
+    results = demo.call(client, SetParameters.Request(parameters=[
+        Parameter(name, value=value).to_parameter_msg()
+        for name, value in parameters.items()]), 'the planner parameters').results
+    if not all(r.successful for r in results):
+        raise DemoError(f'the planner refused {parameters}: {[r.reason for r in results]}')
+
+
+def double_step(demo):
+    """
+    Jump the target mid-movement on the ``goal`` topic, with each model; never a reset.
+
+    Returns
+    -------
+    dict
+        Per model: the hand-over time after the jump (s), the final hand error (m), the
+        largest joint acceleration between 1 ms samples (rad/s^2) and the largest torque
+        step (N m) of the executed movement; the summary lines.
+
+    """
+    from mtc_planner_msgs.msg import RolloutStatus
+
+    first_goal, second_goal, jump_at = DOUBLE_STEP
+    demo.reconfigure_simulator(real_time=True, gravity=[0.0, 0.0], payload_mass=0.0,
+                               **{'spring.stiffness': 0.0})
+    stream = _GoalStream(demo)
+    demo.spin_until(lambda: stream.latest is not None, 'the real-time arm\'s joint_states')
+    paths, out, lines = {}, {}, []
+    # Both models start from the simulator's initial posture: the arm is brought back there
+    # by a goal, not a reset.
+    home = Arm().forward_kinematics(np.array([0.5, 1.7]))
+    for k, (model, style) in enumerate((('min-torque-change', 'k-'), ('min-jerk', 'b--'))):
+        _set_planner(demo, model=model)
+        if k:
+            back = stream.send(home)
+            stream.planned(back)
+            stream.record(back)
+        first = stream.send(first_goal)
+        start = stream.planned(first).start_stamp
+        start_ns = start[0] * 10**9 + start[1]
+        demo.spin_until(lambda: stream.arm_time_ns() >= start_ns + int(jump_at * 1e9),
+                        f'{jump_at} s into {first}')
+        jumped_ns = stream.arm_time_ns()
+        second = stream.send(second_goal)
+        stream.planned(second)
+        status1, t1, rec1 = stream.record(first)
+        status2, t2, rec2 = stream.record(second)
+        if status2.status != RolloutStatus.STATUS_DONE:
+            raise DemoError(f'{second} did not finish: {status2.message}')
+        t = np.concatenate([(t1 - start_ns) / 1e9 + rec1.t, (t2 - start_ns) / 1e9 + rec2.t])
+        q = np.vstack([rec1.positions, rec2.positions])
+        qd = np.vstack([rec1.velocities, rec2.velocities])
+        z = np.vstack([rec1.effort, rec2.effort])
+        # The hand-over sample is in both records: keep one.
+        keep = np.r_[np.diff(t) > 0, True]
+        t, q, qd, z = t[keep], q[keep], qd[keep], z[keep]
+        hand = Arm().forward_kinematics(q)
+        accel = float(np.max(np.abs(np.diff(qd, axis=0)) / np.diff(t)[:, None]))
+        torque_step = float(np.max(np.abs(np.diff(z, axis=0))))
+        error = float(np.linalg.norm(hand[-1] - np.asarray(second_goal)))
+        lag = (t2 - jumped_ns) / 1e9
+        paths[f'{model} (hand-over {1e3 * (t2 - start_ns) / 1e9:.0f} ms)'] = (t, hand, style)
+        out[model] = {'handover_after_jump_s': lag, 'final_hand_error': error,
+                      'max_joint_acceleration': accel, 'max_torque_step': torque_step,
+                      'first_rollout': status1.message}
+        lines.append(f'double step  {model}: target jumped {1e3 * jump_at:.0f} ms into the '
+                     f'movement, taken over {1e3 * lag:.0f} ms later; hand '
+                     f'{1e3 * error:.4f} mm from the new goal, joint acceleration <= '
+                     f'{accel:.1f} rad/s^2, torque steps <= {torque_step:.4f} N m')
+    plot = demo.out_dir / 'double_step.png'
+    _plot_paths(plot, paths, 'double step: target jumps mid-movement')
+    lines.append(f'             paths and speeds in {plot}')
+    return {'scenario': 'double_step', 'jump_at': jump_at, 'targets': [first_goal, second_goal],
+            'models': out, 'plot': str(plot), 'lines': lines}
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A step of the demo: `run(demo)` returns its summary dict; `needs` names its nodes."""
@@ -622,6 +780,7 @@ SCENARIOS = (
     Scenario('plan_and_play', plan_and_play),
     Scenario('learn', learn, ('planner', 'arm_sim', 'ilc')),
     Scenario('learn_unknown_payload', learn_unknown_payload, ('planner', 'arm_sim', 'ilc')),
+    Scenario('double_step', double_step),
 )
 #: Topics every scenario relies on the recorder to have before it starts.
 RECORDED_TOPICS = ('plan_result', 'joint_states', 'torque_profile', 'executed_trajectory',
