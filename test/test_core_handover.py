@@ -29,7 +29,7 @@ START_NS = 7 * NS_PER_S + 3 * MS   # arm time of the first profile's start (any 
 
 @pytest.fixture(scope='module')
 def movement():
-    """A planned minimum-jerk movement and the plant's run of its torques from rest."""
+    """Plan a minimum-jerk movement and run its torques on the plant from rest."""
     arm = Arm(gravity=(0.0, 9.81))
     problem = MovementProblem(arm=arm, duration=0.5, start=(0.0, 0.45), goal=(0.2, 0.35))
     result = plan(problem, model='min-jerk')

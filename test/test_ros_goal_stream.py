@@ -127,7 +127,7 @@ class Goals(RosHarness):
                                      f'the end of rollout {goal_id}', timeout)
 
     def states(self, since_ns=0):
-        """Return (stamps ns, states (m, 6), frame ids) of the joint_states received."""
+        """Return the samples received as stamps (ns), states (m, 6) and frame ids."""
         decoded = [convert.decode_joint_state(d) for d in self.samples]
         decoded = [s for s in decoded if s.stamp_ns >= since_ns]
         stamps = np.array([s.stamp_ns for s in decoded], dtype=np.int64)
@@ -319,10 +319,11 @@ def test_a_late_plan_is_logged_and_refused_or_played(goals):
 
 def test_stamped_profiles_hand_over_in_the_simulator_at_their_stamps(goals):
     """
-    The simulator alone: a profile stamped ahead plays from its stamp; a second one stamped
-    during it takes over there; a start already past and a torque off the arm's are refused.
+    Play stamped profiles on the simulator alone, from their stamps.
 
-    The oracle is the core plant run from the first profile's start: the records match it.
+    A profile stamped ahead plays from its stamp; a second one stamped during it takes over
+    there; a start already past and a torque off the arm's are refused. The oracle is the core
+    plant run from the first profile's start: the records match it.
     """
     profiles = goals.node.create_publisher(JointTrajectory, 'torque_profile', RELIABLE)
     goals.graph.spin_until(lambda: profiles.get_subscription_count() > 0, 'the simulator')
