@@ -127,7 +127,7 @@ class Goals(RosHarness):
                                      f'the end of rollout {goal_id}', timeout)
 
     def states(self, since_ns=0):
-        """Return the samples received as stamps (ns), states (m, 6) and frame ids."""
+        """Return the samples received: stamps in ns, the (m, 6) array of them, frame ids."""
         decoded = [convert.decode_joint_state(d) for d in self.samples]
         decoded = [s for s in decoded if s.stamp_ns >= since_ns]
         stamps = np.array([s.stamp_ns for s in decoded], dtype=np.int64)
