@@ -258,6 +258,26 @@ def test_a_double_step_is_taken_over_smoothly(goals, model, delay):
     check_stream(goals, first_start - 50 * MS, stamps[-1])
 
 
+def test_a_double_step_superposed_on_the_minimum_jerk_movement(goals):
+    """Flash & Henis: the second movement is added to the first, which goes on."""
+    goals.set(model='min-jerk', goal__min_jerk_strategy='superpose')
+    try:
+        first = goals.send(A)
+        first_start = goals.wait_into(first, 0.1)
+        second = goals.send(B)
+        outcome = goals.result(second)
+    finally:
+        goals.set(goal__min_jerk_strategy='replan')
+    assert outcome.ok, outcome.message
+    assert 'superposition' in outcome.message
+    assert re.search(f'{second}: hand-over .* min-jerk superpose', goals.log())
+    hand = final_hand(goals, second)
+    assert np.linalg.norm(hand - B) < REACH, f'the hand ends {hand} m, goal {B}'
+    stamps, states = movement(goals, [first, second])
+    check_smooth(stamps, states)
+    check_stream(goals, first_start - 50 * MS, stamps[-1])
+
+
 def test_ten_goals_in_a_burst_end_at_the_last(goals):
     goals.set(model='min-torque-change')
     targets = [(0.1 - 0.02 * k, 0.42 - 0.01 * k) for k in range(10)]
@@ -327,15 +347,19 @@ def test_stamped_profiles_hand_over_in_the_simulator_at_their_stamps(goals):
     """
     profiles = goals.node.create_publisher(JointTrajectory, 'torque_profile', RELIABLE)
     goals.graph.spin_until(lambda: profiles.get_subscription_count() > 0, 'the simulator')
+    # The arm rests; this process must have caught up with the stream to know its state.
+    goals.graph.spin_until(lambda: time.time_ns() - goals.published[0] < 20 * MS,
+                           'this process to catch up with joint_states')
+    last = convert.decode_joint_state(goals.samples[-1])
+    x0 = np.concatenate([last.position, last.velocity, last.effort])
+    assert np.all(np.abs(x0[2:4]) < 1e-4), 'the arm should rest between tests'
     now = goals.arm_time_ns()
-    stamps, states, _ = goals.states(0)
-    x0 = states[np.argmax(stamps)]
     t = np.arange(0, 0.4001, 1e-3)
     z1 = x0[4:] + np.outer(np.sin(np.pi * t / 0.4) ** 2, [0.3, -0.2])
     k = 150
     z2 = z1[k] + np.outer(t, [-0.5, 0.4])
     # Far enough ahead for both messages to arrive first, on the arm's 1 ms grid.
-    start1 = now + 300 * MS - (now - int(stamps.max())) % MS
+    start1 = now + 300 * MS - (now - last.stamp_ns) % MS
     start2 = start1 + k * MS
 
     def send(rollout_id, z, start_ns):
@@ -351,7 +375,7 @@ def test_stamped_profiles_hand_over_in_the_simulator_at_their_stamps(goals):
     got_stamps, got = movement(goals, ['sim-first', 'sim-second'])
     assert got_stamps[0] == start1 and got_stamps[k + 1] == start2
     # What the arm did between the last sample before start1 and start1: held its torque.
-    hold = simulate(Arm(), x0, np.array([0.0, (start1 - stamps.max()) / 1e9]),
+    hold = simulate(Arm(), x0, np.array([0.0, (start1 - last.stamp_ns) / 1e9]),
                     np.tile(x0[4:], (2, 1)))
     run1 = simulate(Arm(), hold.states[-1], t[:k + 1], z1[:k + 1])
     run2 = simulate(Arm(), run1.states[-1], t, z2)

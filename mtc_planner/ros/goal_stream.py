@@ -331,6 +331,14 @@ class GoalStream:
         playing = next((e for e in relevant if e.profile.profile_id == hand_over.playing),
                        None)
         job.plan_options = self._takeover(cfg, playing, t_h)
+        if job.plan_options.get('min_jerk_takeover') == 'superpose':
+            # Flash & Henis: the hand goes on along the ongoing plan, so the movement starts
+            # from that plan's posture and velocity at t_h (the torque is the arm's, exactly
+            # the plan's there).
+            ongoing, t_s = playing.result, job.plan_options['ongoing_time']
+            request.start_state.position, request.start_state.velocity = (
+                [float(np.interp(t_s, ongoing.t, column)) for column in values.T]
+                for values in (ongoing.joint_positions, ongoing.joint_velocities))
         outcome = self._node._answer(job)
         if outcome.ok:
             outcome = self._pinned(outcome, state[4:])
