@@ -1,6 +1,6 @@
 # Copyright 2026 mtc_planner developers
 # SPDX-License-Identifier: Apache-2.0
-"""Planning from a moving state: Bellman's principle, minimum jerk from a moving hand, superposition."""
+"""Planning from a moving state: Bellman, minimum jerk from a moving hand, superposition."""
 
 import numpy as np
 import pytest
@@ -34,7 +34,7 @@ def _state(res, k):
 
 @pytest.fixture(scope='module')
 def optimal():
-    """The minimum torque-change solution of every Bellman movement (default solver)."""
+    """Return the minimum torque-change solution of every Bellman movement (default solver)."""
     return {name: plan_min_torque_change(_problem(name)) for name in BELLMAN_MOVEMENTS}
 
 
@@ -104,7 +104,7 @@ def test_continuation_members_keep_the_start_state():
 
 # ============================================================== Bellman's principle
 def _check_remainder(full, part, k):
-    """The replanned part reproduces ``full`` from sample k: 0.01 mm, 1e-4 C_T."""
+    """Check that the replanned part reproduces ``full`` from sample k: 0.01 mm, 1e-4 C_T."""
     assert part.success, part.message
     assert part.t.size == full.t.size - k
     path = np.max(np.linalg.norm(part.hand - full.hand[k:], axis=1))
@@ -396,3 +396,51 @@ def test_front_door_takeover_errors():
     with pytest.raises(ValueError, match='switch_time'):
         plan(prob1, model='min-jerk', min_jerk_takeover='superpose', ongoing=first,
              ongoing_time=-1.0)
+
+
+def test_state_at_matches_the_samples_of_both_models():
+    from mtc_planner.core.planner import state_at
+
+    prob = _problem('fig7a')
+    for model in ('min-torque-change', 'min-jerk'):
+        res = plan(prob, model=model)
+        for k in (0, 137, 400, res.t.size - 1):
+            np.testing.assert_allclose(state_at(res, res.t[k]), _state(res, k), rtol=0,
+                                       atol=1e-9)
+        np.testing.assert_allclose(state_at(res, res.t[-1] + 1.0), _state(res, -1), atol=1e-9)
+    # A superposed plan too (its spline is the superposition).
+    prob1, first = _first_movement()
+    second = MovementProblem.from_state(prob1.arm, _state(first, 50), duration=0.4,
+                                        goal=TARGETS['T5'])
+    sup = plan(second, model='min-jerk', min_jerk_takeover='superpose', ongoing=first,
+               ongoing_time=first.t[50])
+    np.testing.assert_allclose(state_at(sup, sup.t[321]), _state(sup, 321), atol=1e-9)
+
+
+def test_goal_stream_sweep_every_take_over_converges():
+    """Seeded random double steps on the target set: every take-over plans and is continuous."""
+    from mtc_planner.core.planner import state_at
+
+    rng = np.random.default_rng(14)
+    names = [f'T{i}' for i in range(1, 7)]
+    arm = Arm()
+    for _ in range(30):
+        a, b, c = rng.choice(names, 3, replace=False)
+        first_duration = rng.uniform(0.4, 0.9)
+        switch = rng.uniform(0.02, 0.9 * first_duration)
+        start = MovementProblem(arm=arm, duration=first_duration, start=TARGETS[a],
+                                goal=TARGETS[b])
+        for model in ('min-torque-change', 'min-jerk'):
+            first = plan(start, model=model)
+            state = state_at(first, switch)
+            problem = MovementProblem.from_state(arm, state, duration=rng.uniform(0.25, 0.8),
+                                                 goal=TARGETS[c])
+            takeovers = ['replan'] + (['superpose'] if model == 'min-jerk' else [])
+            for takeover in takeovers:
+                res = plan(problem, model=model, min_jerk_takeover=takeover, ongoing=first,
+                           ongoing_time=switch)
+                assert res.success, (a, b, c, model, res.message)
+                np.testing.assert_allclose(np.r_[res.joint_positions[0],
+                                                 res.joint_velocities[0], res.torques[0]],
+                                           state, rtol=0, atol=1e-8)
+                np.testing.assert_allclose(res.hand[-1], TARGETS[c], atol=1e-9)
