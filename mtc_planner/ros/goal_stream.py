@@ -232,7 +232,7 @@ class GoalStream:
             return sample.stamp_ns
         return sample.stamp_ns + max(0, time.time_ns() - published)
 
-    def _no_arm(self, job):
+    def _no_arm(self):
         """Return why the goal cannot go to an arm now, or ''."""
         cfg = self._node.config.goal
         self._take_state()
@@ -251,7 +251,7 @@ class GoalStream:
         node, log = self._node, self._node.get_logger()
         rid = job.request.request_id
         cfg = node.config
-        down = self._no_arm(job)
+        down = self._no_arm()
         if down:
             log.error(f'{rid}: {down}: is the simulator running? The goal is not planned')
             node._publish(job, PlanOutcome.failure(
