@@ -104,7 +104,7 @@ class GoalStream:
         self._states = self._reader.create_subscription(
             JointState, 'joint_states', lambda _: None,
             QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE), raw=True)
-        self._warm_up()
+        # Warmed up on the goal thread: the node serves requests meanwhile.
         self._thread = threading.Thread(target=self._run, name='planner-goals', daemon=True)
         self._thread.start()
 
@@ -201,6 +201,13 @@ class GoalStream:
 
     # ------------------------------------------------------------------ the goal thread
     def _run(self):
+        started = time.perf_counter()
+        try:
+            self._warm_up()
+        except Exception as error:  # noqa: B902 - a failed warm-up costs time, not goals
+            self._node.get_logger().warn(f'goal stream warm-up failed: {error!r}')
+        self._node.get_logger().info(
+            f'goal stream ready in {time.perf_counter() - started:.2f} s')
         while True:
             with self._cond:
                 while self._pending is None and not self._stopping:
