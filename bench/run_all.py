@@ -82,6 +82,7 @@ def _sections(quick: bool):
     from bench.learning import learning_in_process, learning_under_noise
     from bench.minjerk_rate import minjerk_rates
     from bench import ros_bench
+    from bench.goal_bench import goal_latency
 
     def learning():
         return {'in_process': learning_in_process(quick),
@@ -92,6 +93,7 @@ def _sections(quick: bool):
             ('minjerk', lambda: minjerk_rates(quick)),
             ('planner_node', lambda: ros_bench.planner_latency(quick)),
             ('simulator', lambda: ros_bench.simulator_speed(quick)),
+            ('goal_stream', lambda: goal_latency(quick)),
             ('learning', learning),
             ('learning_noise', lambda: learning_under_noise(quick))]
 

@@ -182,3 +182,13 @@ def test_scaling_row_of_the_free_posture_agrees_with_both_references():
     row = solvers._free_posture_row(repeats=1, budget_s=0.1, with_casadi=True)
     assert row['same_problem'] and row['path_diff_mm'] < 0.01
     assert row['casadi']['same_problem'] and row['casadi']['path_diff_mm'] < 0.01
+
+
+@pytest.mark.ros
+def test_goal_stream_bench_measures_latency_and_a_lead():
+    from bench.goal_bench import goal_latency
+    out = goal_latency(goals_per_lead=2, leads=(0.2,))
+    # The hand-over is the lead after the goal: the latency cannot be shorter.
+    assert out['latency']['count'] == 2 and out['latency']['min_ms'] >= 1e3 * 0.06
+    assert out['per_lead'][0]['lead_s'] == 0.2
+    assert out['safe_lead_s'] in (None, 0.2)
