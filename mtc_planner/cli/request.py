@@ -5,7 +5,8 @@
 
 Takes the options of ``mtc-plan`` (the same parser), publishes the movement as a
 ``mtc_planner_msgs/PlanRequest`` on ``plan_request`` and waits for the ``PlanResult`` with the
-same request id on ``plan_result``, then writes it as JSON (the keys of ``mtc-plan`` plus
+same request id on ``plan_result`` (through :class:`mtc_planner.client.PlannerClient`), then
+writes it as JSON (the keys of ``mtc-plan`` plus
 ``request_id``, ``status``, ``status_name``, ``message`` and ``joint_accelerations``)::
 
     mtc-request --model min-torque-change --start -0.175 0.3 --goal 0.075 0.3 --duration 0.6
@@ -31,6 +32,7 @@ import time
 import numpy as np
 
 from mtc_planner.cli.plan import build_parser as plan_parser, start_error
+from mtc_planner.client import PlannerClient, PlannerTimeout, PlannerUnavailable
 from mtc_planner.ros import convert
 from mtc_planner.ros.dds_env import use_project_profile
 
@@ -129,49 +131,6 @@ def outcome_to_json(outcome):
     return doc
 
 
-class _Client:
-    """A node publishing requests and collecting the answers addressed to them."""
-
-    def __init__(self, context):
-        import rclpy
-        from mtc_planner_msgs.msg import PlanRequest, PlanResult
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
-
-        self.node = rclpy.create_node(f'mtc_request_{os.getpid()}', context=context)
-        self.executor = SingleThreadedExecutor(context=context)
-        self.executor.add_node(self.node)
-        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-        self.answers = {}
-        self.pub = self.node.create_publisher(PlanRequest, 'plan_request', qos)
-        self.sub = self.node.create_subscription(PlanResult, 'plan_result', self._on_result,
-                                                 qos, raw=True)
-
-    def _on_result(self, data):
-        arrived = time.perf_counter()
-        try:
-            outcome = convert.decode_plan_result(data)
-        except ValueError:
-            from mtc_planner_msgs.msg import PlanResult
-            from rclpy.serialization import deserialize_message
-
-            outcome = convert.outcome_from_msg(deserialize_message(data, PlanResult))
-        self.answers.setdefault(outcome.request_id, (outcome, arrived))
-
-    def spin_until(self, predicate, timeout):
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            left = deadline - time.monotonic()
-            if left <= 0:
-                return False
-            self.executor.spin_once(timeout_sec=min(left, 0.05))
-        return True
-
-    def close(self):
-        self.executor.shutdown()
-        self.node.destroy_node()
-
-
 def _percentile(values, q):
     return float(np.percentile(np.asarray(values), q)) if values else math.nan
 
@@ -224,41 +183,53 @@ def main(argv=None):
     use_project_profile()
     rclpy.init(args=['mtc-request', *argv], context=context,
                signal_handler_options=SignalHandlerOptions.NO)
-    client = None
+    node = client = None
+    answers = {}
     try:
-        client = _Client(context)
-        if not client.spin_until(lambda: client.pub.get_subscription_count() > 0,
-                                 args.timeout):
-            sys.stderr.write(f'mtc-request: error: no planner subscribes to '
-                             f'{client.pub.topic_name} (waited {args.timeout} s)\n')
+        node = rclpy.create_node(f'mtc_request_{os.getpid()}', context=context)
+        client = PlannerClient(node)
+        try:
+            # Only the request side: the answers' publisher is matched by then in practice,
+            # and a planner that does not answer is reported as such below.
+            if not client._wait_for(lambda: client._pub.get_subscription_count() > 0,
+                                    args.timeout):
+                raise PlannerUnavailable(f'no planner subscribes to {client.request_topic} '
+                                         f'(waited {args.timeout} s)')
+        except PlannerUnavailable as exc:
+            sys.stderr.write(f'mtc-request: error: {exc}\n')
             return EXIT_TIMEOUT
-        sent = {}
         batches = [requests] if args.burst else [[msg] for msg in requests]
         for batch in batches:
-            for msg in batch:
-                sent[msg.request_id] = time.perf_counter()
-                client.pub.publish(msg)
-            wanted = [msg.request_id for msg in batch]
-            if not client.spin_until(lambda: all(i in client.answers for i in wanted),
-                                     args.timeout * len(batch)):
-                missing = [i for i in wanted if i not in client.answers]
+            futures = [client.send(msg) for msg in batch]
+            wait = args.timeout * len(batch)
+            deadline = time.monotonic() + wait
+            for future in futures:
+                try:
+                    answers[future.request_id] = future.result(
+                        max(0.0, deadline - time.monotonic()))
+                except PlannerTimeout:
+                    pass
+            missing = [f.request_id for f in futures if f.request_id not in answers]
+            if missing:
                 sys.stderr.write(f'mtc-request: error: no answer to {len(missing)} of '
-                                 f'{len(wanted)} request(s) within '
-                                 f'{args.timeout * len(batch):g} s (first: {missing[0]!r}); '
-                                 'is a planner running on this ROS domain?\n')
+                                 f'{len(batch)} request(s) within {wait:g} s (first: '
+                                 f'{missing[0]!r}); is a planner running on this ROS '
+                                 'domain?\n')
                 return EXIT_TIMEOUT
     except KeyboardInterrupt:
         return 130
     finally:
         if client is not None:
-            client.close()
+            client.destroy()
+        if node is not None:
+            node.destroy_node()
         rclpy.try_shutdown(context=context)
-    latencies = [client.answers[i][1] - sent[i] for i in ids]
+    latencies = [answers[i].round_trip for i in ids]
     if len(ids) > 1:
         sys.stderr.write(f'mtc-request: {len(ids)} answers; round trip median '
                          f'{1e3 * _percentile(latencies, 50):.3f} ms, 99th percentile '
                          f'{1e3 * _percentile(latencies, 99):.3f} ms\n')
-    outcome = client.answers[ids[-1]][0]
+    outcome = answers[ids[-1]]
     text = json.dumps(outcome_to_json(outcome), allow_nan=False)
     try:
         if args.output:
