@@ -243,11 +243,13 @@ def build_request(request_id, start=None, goal=None, duration=0.0, model='', via
     Parameters
     ----------
     request_id : str
+        Identifier echoed in the answer.
     start, goal : array_like, shape (2,) or (3,), optional
         Hand positions, m (z ignored).
     duration : float
         Movement time, s; 0: the node's default.
     model, method, elbow : str
+        Planning model, solver method, elbow branch; '': the node's defaults.
     via_points : array_like, shape (m, 2) or (m, 3)
         Hand positions to pass through, m.
     start_state : JointState or dict, optional
