@@ -7,6 +7,7 @@ One planner process serves the module (its start includes numba's compilation); 
 test stops it last and starts a second one.
 """
 
+import json
 import signal
 import time
 import warnings
@@ -164,6 +165,33 @@ def test_stopped_planner_times_out_and_its_late_answer_is_ignored(client, planne
     np.testing.assert_allclose(answer.hand[-1], (0.1, 0.35), atol=1e-6)
     # The late answer to the timed-out request arrives before the next one (in order).
     assert client.ignored == ignored + 1
+
+
+CLI_MOVE = ['--model', 'min-torque-change', '--start', '0.15', '0.5', '--goal', '0.15', '0.3',
+            '--duration', '0.5']
+
+
+def test_mtc_request_repeat_through_the_client(client, tmp_path, capsys):
+    from mtc_planner.cli import request as request_cli
+
+    out = tmp_path / 'answer.json'
+    code = request_cli.main([*CLI_MOVE, '--repeat', '3', '--request-id', 'cli',
+                             '--timeout', '60', '--output', str(out)])
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert '3 answers; round trip median' in err
+    answer = json.loads(out.read_text())
+    assert answer['request_id'] == 'cli-3' and answer['status_name'] == 'success'
+    np.testing.assert_allclose(answer['hand'][-1], (0.15, 0.3), atol=1e-6)
+
+
+def test_mtc_request_without_planner_exits_5(node, capsys):
+    from mtc_planner.cli import request as request_cli
+
+    code = request_cli.main([*CLI_MOVE, '--timeout', '0.5', '--ros-args', '-r',
+                             '__ns:=/nobody_here'])
+    assert code == request_cli.EXIT_TIMEOUT
+    assert 'no planner subscribes to /nobody_here/plan_request' in capsys.readouterr().err
 
 
 def test_planner_restarted_mid_series(client, group, planner):
