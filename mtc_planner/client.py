@@ -15,9 +15,10 @@ In the manner of nav2_simple_commander's ``BasicNavigator``, in snake_case::
 
 The client publishes ``mtc_planner_msgs/PlanRequest`` on ``plan_request`` and reads
 ``plan_result`` through a raw subscription, decoded with
-:func:`mtc_planner.ros.convert.decode_plan_result` (flat CDR arrays straight into numpy, about
-0.1 ms for a 501-sample answer, where rclpy's deserialisation of the same message takes a few
-milliseconds). Each request gets an id of its own (a random prefix per client and a counter);
+:func:`mtc_planner.ros.convert.decode_plan_result` (flat CDR arrays straight into numpy:
+0.11 ms for a 501-sample, 44 KB answer, measured by ``bench/client_latency.py``; rclpy's
+deserialisation of the flat message costs about the same, 0.03 to 0.13 ms, then a copy into
+numpy). Each request gets an id of its own (a random prefix per client and a counter);
 answers are matched on it, and answers to unknown ids (another client's, or a request that
 already timed out) are ignored.
 
