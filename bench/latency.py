@@ -27,7 +27,7 @@ import numpy as np
 
 from bench.ros_bench import _STARTUP_TIMEOUT, _TIMEOUT, RosSession
 
-__all__ = ['sequential_latency', 'simulator_stalls', 'distribution']
+__all__ = ['sequential_latency', 'simulator_stalls', 'distribution', 'latency_section']
 
 #: The movement of the issue's latency figures: hand start and goal (m), duration (s).
 START, GOAL, DURATION = (0.15, 0.5), (0.15, 0.3), 0.5
@@ -195,3 +195,29 @@ def simulator_stalls(quick: bool = False, runs: int = None, duration: float = 5.
             'stalls': int(np.sum(walls - median > 0.1)),
             'worst_excess_ms': float((walls.max() - median) * 1e3),
             'correct': all(r['done'] and r['state_error'] <= 1e-9 for r in rows)}
+
+
+def latency_section(quick: bool = False) -> dict:
+    """
+    Return every latency measurement of issue 15 for ``make bench``.
+
+    ``sequential`` (:func:`sequential_latency`), ``client`` (``PlannerClient.plan`` and a
+    plain rclpy client, :func:`bench.client_latency.client_latency`), ``burst``
+    (:func:`bench.soak.request_run`: 1,000 requests from 4 client processes at once) and
+    ``simulator`` (:func:`simulator_stalls`). A part that fails is reported as an error.
+    """
+    from bench.client_latency import client_latency
+    from bench.soak import request_run
+
+    parts = {'sequential': lambda: sequential_latency(quick),
+             'client': lambda: client_latency(50 if quick else 1000),
+             'burst': lambda: request_run(requests=200 if quick else 1000, clients=4,
+                                          warmup=20 if quick else 100),
+             'simulator': lambda: simulator_stalls(quick)}
+    out = {}
+    for name, run in parts.items():
+        try:
+            out[name] = run()
+        except Exception as error:  # noqa: B902 - a failed part is a result too
+            out[name] = {'error': repr(error)}
+    return out

@@ -190,6 +190,41 @@ def _simulator(res) -> list:
     return ['### 4. Simulator', '', text, '']
 
 
+def _latency(res) -> list:
+    lat = res.get('latency', {})
+    seq = lat.get('sequential', {})
+    if not seq or 'error' in seq:
+        return ['### 3b. Latency distributions', '', 'Not measured (see the results).', '']
+    rows = []
+    for client in ('raw', 'plain'):
+        for part in ('end_to_end', 'arrival', 'queue', 'solve', 'delivery'):
+            d = seq.get(client, {}).get(part, {})
+            rows.append((client, part, _num(d.get('p50_ms')), _num(d.get('p90_ms')),
+                         _num(d.get('p99_ms')), _num(d.get('max_ms')), d.get('count'),
+                         d.get('lost', '')))
+    cl = lat.get('client', {})
+    for name in ('planner_client', 'plain_rclpy_client'):
+        d = cl.get(name, {})
+        if d:
+            rows.append((name, 'end_to_end', _num(d.get('p50_ms')), _num(d.get('p90_ms')),
+                         _num(d.get('p99_ms')), _num(d.get('max_ms')), d.get('count'), ''))
+    burst, sim = lat.get('burst', {}), lat.get('simulator', {})
+    text = (f"Sequential torque-change requests (0.15, 0.5) -> (0.15, 0.3) m in 0.5 s at 1 ms "
+            f"to {seq.get('processes')} fresh `planner_node` processes, "
+            f"{seq.get('requests_per_process')} each, through a raw subscription (no decoding) "
+            "and a plain rclpy subscription (deserialising), each answer split by its own "
+            "stamps (arrival: publish to the node's callback; queue; solve; delivery: the "
+            "answer's stamp to its reception); then `mtc_planner.client` "
+            "(`bench/client_latency.py`). Burst: "
+            f"{burst.get('requests', burst.get('sent'))} requests from 4 client processes, "
+            f"{_num(burst.get('throughput_per_s'))} answered per s, {burst.get('lost')} lost, "
+            f"{burst.get('duplicated')} duplicated. Simulator: {sim.get('runs')} rollouts "
+            f"as fast as possible, median {_num(sim.get('wall_median_s'))} s, worst "
+            f"{_num(sim.get('worst_excess_ms'))} ms over it, {sim.get('stalls')} stalls.")
+    return ['### 3b. Latency distributions', '', text, ''] + _table(
+        ('client', 'part', 'p50 ms', 'p90 ms', 'p99 ms', 'max ms', 'count', 'lost'), rows)
+
+
 def _goals(res) -> list:
     goals = res.get('goal_stream', {})
     if 'error' in goals or not goals:
@@ -257,7 +292,7 @@ def _scaling(res) -> list:
 def render(res: dict) -> str:
     """Return the markdown of the benchmark section for the results document ``res``."""
     lines = _header(res) + _targets(res) + _solvers(res) + _minjerk(res) + _node(res) \
-        + _simulator(res) + _goals(res) + _learning(res) + _scaling(res)
+        + _latency(res) + _simulator(res) + _goals(res) + _learning(res) + _scaling(res)
     return '\n'.join(lines).rstrip() + '\n'
 
 

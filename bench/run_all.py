@@ -83,6 +83,7 @@ def _sections(quick: bool):
     from bench.minjerk_rate import minjerk_rates
     from bench import ros_bench
     from bench.goal_bench import goal_latency
+    from bench.latency import latency_section
 
     def learning():
         return {'in_process': learning_in_process(quick),
@@ -92,6 +93,7 @@ def _sections(quick: bool):
             ('solvers_numpy', lambda: run_solvers(quick, numba=False)),
             ('minjerk', lambda: minjerk_rates(quick)),
             ('planner_node', lambda: ros_bench.planner_latency(quick)),
+            ('latency', lambda: latency_section(quick)),
             ('simulator', lambda: ros_bench.simulator_speed(quick)),
             ('goal_stream', lambda: goal_latency(quick)),
             ('learning', learning),

@@ -137,6 +137,65 @@ def _redundant_targets(scaling) -> list:
                  'x')]
 
 
+#: Issue 15's targets, ms (sequential torque-change requests to fresh planner processes).
+RAW_P50_MS, RAW_P99_MS, RAW_MAX_MS = 2.0, 10.0, 50.0
+PLAIN_P99_MS, PLAIN_MAX_MS = 25.0, 60.0
+CLIENT_P50_MS, CLIENT_P99_MS = 3.0, 10.0
+BURST_RATE = 500.0
+STALL_S = 0.1
+
+
+def _le(value, bound):
+    return None if value is None else bool(value <= bound)
+
+
+def _latency_targets(lat) -> list:
+    """Return issue 15's latency targets judged on the ``latency`` section."""
+    out = []
+    seq = lat.get('sequential', {})
+    raw, plain = seq.get('raw', {}), seq.get('plain', {})
+    e2e = raw.get('end_to_end', {})
+    parts = ', '.join(f"{name} p99 {raw.get(name, {}).get('p99_ms', float('nan')):.2f} ms"
+                      for name in ('arrival', 'queue', 'solve', 'delivery'))
+    where = f'{seq.get("processes")} fresh planners x {seq.get("requests_per_process")}; ' \
+        f'{parts}'
+    for label, key, bound in (('p50', 'p50_ms', RAW_P50_MS), ('p99', 'p99_ms', RAW_P99_MS),
+                              ('max', 'max_ms', RAW_MAX_MS)):
+        value = e2e.get(key)
+        ok = _le(value, bound)
+        if label == 'max' and ok is not None:
+            ok = ok and e2e.get('lost') == 0
+        out.append(_row(f'raw subscription, sequential torque-change requests: {label} <= '
+                        f'{bound:g} ms (none lost)', value, ok, where, 'ms'))
+    pe = plain.get('end_to_end', {})
+    for label, key, bound in (('p99', 'p99_ms', PLAIN_P99_MS), ('max', 'max_ms', PLAIN_MAX_MS)):
+        out.append(_row(f'plain rclpy client of PlanResult: {label} <= {bound:g} ms',
+                        pe.get(key), _le(pe.get(key), bound), '', 'ms'))
+    client = lat.get('client', {}).get('planner_client', {})
+    for label, key, bound in (('p50', 'p50_ms', CLIENT_P50_MS),
+                              ('p99', 'p99_ms', CLIENT_P99_MS)):
+        out.append(_row(f'mtc_planner.client PlannerClient.plan: {label} <= {bound:g} ms',
+                        client.get(key), _le(client.get(key), bound), '', 'ms'))
+    burst = lat.get('burst', {})
+    rate = burst.get('throughput_per_s')
+    ok = None if rate is None else bool(rate >= BURST_RATE and not burst.get('lost')
+                                        and not burst.get('duplicated'))
+    out.append(_row(f'burst of requests from 4 clients: >= {BURST_RATE:g} answered per s, '
+                    'none lost or duplicated', rate, ok,
+                    f"{burst.get('lost')} lost, {burst.get('duplicated')} duplicated", '/s'))
+    sim = lat.get('simulator', {})
+    stalls = sim.get('stalls')
+    out.append(_row(f'simulator rollouts as fast as possible: no stall over {STALL_S * 1e3:g} '
+                    f"ms in {sim.get('runs', 30)} runs", stalls,
+                    None if stalls is None else bool(stalls == 0),
+                    f"worst run {sim.get('worst_excess_ms', float('nan')):.0f} ms over the "
+                    'median', 'stalls'))
+    out.append(_row('across network namespaces: 300 sequential requests p99 <= 20 ms, max '
+                    '<= 100 ms', None, None, 'not measured by make bench (the netns set-up '
+                    'of test/test_reliability_netns.py needs root; see the README)', 'ms'))
+    return out
+
+
 def evaluate(res: dict) -> list:
     """
     Return the targets of issue 9 judged on the results document ``res``.
@@ -198,6 +257,7 @@ def evaluate(res: dict) -> list:
                         f"{dec.get('joint_states_every')}th step: fast.joint_states_every)",
                         fac, bool(fac >= SIM_FACTOR),
                         'executed_trajectory still carries every step', 'x'))
+    out += _latency_targets(res.get('latency', {}))
     goals = res.get('goal_stream', {})
     if goals.get('per_lead'):
         safe, lead = goals.get('safe_lead_s'), goals.get('default_lead_s')
