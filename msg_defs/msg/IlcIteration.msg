@@ -15,7 +15,7 @@ float64 terminal_state_error      # |X(t_f) - X_f| over (theta rad, theta_dot ra
 float64 cost_torque_change        # C_T of the executed movement, N^2*m^2/s
 uint32 rollouts                   # arm movements executed so far for this goal
 float64 wall_time                 # wall time since the goal was received, s
-float64[] measurement_noise       # the measurement noise std the learner assumed: 2n values, joint
-                                  # angles rad then velocities rad/s (all zero: a perfect sensor)
+float64[] measurement_noise       # noise std the learner assumed, rad (n joint angles) then rad/s
+                                  # (n velocities); all zero: a perfect sensor
 float64 tolerance                 # terminal hand error the learner aims for under that noise, m
 float64[] via_times               # passage times of the via points of the executed command, s

@@ -29,7 +29,7 @@ float64 sample_period               # output sample period, s; 0: the default 1 
 string elbow                        # "positive" (0 < theta2 < pi) or "negative"; empty: positive
 string method                       # solver method for min-torque-change; empty: node default
 mtc_planner_msgs/ArmParameters arm  # arm parameters; empty arrays: the node's arm
-float64[] measurement_noise         # learning controller only (ilc_goal): standard deviation of the
-                                    # measured state's noise; empty: the node's parameter; one value
-                                    # for every component, or 2n: joint angles rad then velocities
-                                    # rad/s; the planner ignores it
+float64[] measurement_noise         # ilc_goal only: noise std of the measured state, rad and rad/s:
+                                    # one value for every component, or 2n (joint angles rad, then
+                                    # velocities rad/s); empty: the learning controller's parameter;
+                                    # the planner ignores it

@@ -691,6 +691,8 @@ def learn_noisy(demo):
 #: Double step: the first target and the second (m), and when the target jumps (s into the
 #: first movement).
 DOUBLE_STEP = ((-0.1, 0.32), (0.1, 0.42), 0.1)
+#: The planner's goal.lead in the double step, s.
+DOUBLE_STEP_LEAD = 0.15
 
 
 class _GoalStream:
@@ -797,7 +799,10 @@ def double_step(demo):
     # by a goal, not a reset.
     home = Arm().forward_kinematics(np.array([0.5, 1.7]))
     for k, (model, style) in enumerate((('min-torque-change', 'k-'), ('min-jerk', 'b--'))):
-        _set_planner(demo, model=model)
+        # The demo shares two cores with its four nodes and the recorder: a lead of 150 ms
+        # (the goal-stream tests' margin) instead of the planner's 60 ms default keeps a plan
+        # from missing its hand-over when the machine is loaded (seen in one run of three).
+        _set_planner(demo, model=model, **{'goal.lead': DOUBLE_STEP_LEAD})
         if k:
             back = stream.send(home)
             stream.planned(back)

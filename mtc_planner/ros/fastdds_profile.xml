@@ -18,6 +18,14 @@
   stalls of the simulator's fast stream (6 of 16 runs without it, 0 of 24 with it), but with
   it the planner's end-to-end p50 was 107 and 133 ms in two runs of the latency benchmark
   (3 to 62 ms in three runs without it; the cause is not understood), so it is left out.
+
+  Issue 15 (latency tails): the planner's p99 of 60 ms and max of 181 ms were its
+  four-thread MultiThreadedExecutor (publish -> callback p99 53 ms; with one
+  SingleThreadedExecutor thread p99 8.3 ms, max 12.8 ms at load 9: README "Latency"), not the
+  transport. PlanResult is now flat arrays, 44 KB for 501 samples, under the 64 KiB at which
+  Fast DDS fragments a sample, so a lost fragment waiting for the next heartbeat cannot delay
+  an answer. No per-topic profile was needed for that; rmw_fastrtps would load a
+  <data_writer> profile named after a topic if one is added here.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <participant profile_name="mtc_planner_participant" is_default_profile="true">
