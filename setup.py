@@ -35,7 +35,7 @@ setup(
     ],
     install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'mcap', 'mcap-ros2-support'],
     extras_require={
-        'test': ['pytest', 'hypothesis'],
+        'test': ['pytest', 'hypothesis', 'yourdfpy'],
         'plot': ['matplotlib'],
         'fast': ['numba'],
     },
