@@ -24,6 +24,8 @@
     max_duration: 10.0         # s, longest movement accepted
     max_queue: 100             # goals waiting, at most; more are reported failed
     measurement: joint_states  # joint_states (streamed samples) or executed_trajectory (one record)
+    markers:
+      enabled: true            # publish ilc_markers: each iteration's hand path, coloured by iteration
     qos:
       depth: 20000             # messages, history of the joint_states subscription (read-only)
     autostart: true            # configure and activate at start (read-only)

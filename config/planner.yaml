@@ -19,6 +19,8 @@
     simulator_timeout: 2.0     # s, longest wait for the simulator's reset (goal topic)
     qos:
       result_depth: 1000       # messages, history of plan_result (read-only)
+    markers:
+      enabled: true            # publish plan_markers and planned_hand_speed for each successful plan
     arm:                       # planning model: Uno, Kawato & Suzuki (1989) Table 1, shoulder then elbow
       mass: [0.9, 1.1]         # kg
       length: [0.25, 0.35]     # m

@@ -31,7 +31,17 @@ Interface (names relative to the node's namespace):
   stamp = the simulation time of its start, frame_id = rollout id) and then
   ``rollout_status`` (mtc_planner_msgs/RolloutStatus) when a profile ends: done, aborted by
   a guard (the states are published up to the last valid one; the arm then stays halted
-  there until a reset) or preempted by a reset, a setpoint or a newer profile.
+  there until a reset) or preempted by a reset, a setpoint or a newer profile;
+- publishes ``robot_description`` (std_msgs/String, reliable, transient local, depth 1, as
+  robot_state_publisher does): the URDF of the simulated arm with its limits
+  (:func:`robot_description`, :mod:`mtc_planner.core.urdf`), once at configure; the joint
+  names of joint_states are its joints;
+- publishes ``arm_markers`` (visualization_msgs/MarkerArray, frame ``shoulder``): the arm as a
+  stick figure (namespace ``arm``) ``markers.rate`` times a second of wall time, stamped with
+  the joint_states sample it draws (the latest published with a hand_position), and the hand
+  path of each rollout as it ends (``executed_path``); with it ``executed_hand_speed``
+  (std_msgs/Float64MultiArray, m/s, one value a step of the rollout). ``markers.rate`` 0 turns
+  all three off. Namespaces and lifetimes: :mod:`mtc_planner.ros.markers`.
 
 The protocol for a learning controller: call ``reset``, publish a profile with a fresh
 rollout id, then read either the ``joint_states`` whose header.frame_id is that id (one per
@@ -82,12 +92,15 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
 from mtc_planner.core.arm import Arm, ArmParams
 from mtc_planner.core.forces import Spring
 from mtc_planner.core.plant import PlantLimits, simulate, warmup
-from mtc_planner.ros import convert
+from mtc_planner.core.urdf import arm_urdf
+from mtc_planner.ros import convert, markers
 from mtc_planner.ros.params import (
     ParamSpec,
     arm_params_from,
@@ -98,7 +111,8 @@ from mtc_planner.ros.params import (
 )
 from mtc_planner.ros.runner import autostart_lifecycle, run_node
 
-__all__ = ['SimConfig', 'ArmSimNode', 'PARAMETERS', 'config_from_values', 'main']
+__all__ = ['SimConfig', 'ArmSimNode', 'PARAMETERS', 'config_from_values', 'main',
+           'robot_description']
 
 NODE_NAME = 'arm_sim'
 # A profile's first torque may differ from the arm's by this much (N m, solver round-off); the
@@ -143,6 +157,9 @@ PARAMETERS = [
               'angles, rad', low=-1e3, high=1e3),
     ParamSpec('limits.position_upper', [2 * math.pi, math.pi], 'largest allowed joint '
               'angles, rad', low=-1e3, high=1e3),
+    ParamSpec('markers.rate', 30.0, 'arm_markers: stick figures a second of wall time, Hz; '
+              '0 turns the figure, the executed path and executed_hand_speed off',
+              low=0.0, high=1000.0),
     ParamSpec('qos.depth', 1000, 'history depth of joint_states, hand_position and clock '
               '(reliable)', low=1, high=1_000_000, read_only=True),
     ParamSpec('autostart', True, 'configure and activate at start', read_only=True),
@@ -176,6 +193,8 @@ class SimConfig:
     limits : PlantLimits
     depth : int
     autostart : bool
+    marker_rate : float
+        Hz; 0: no markers.
 
     """
 
@@ -190,6 +209,7 @@ class SimConfig:
     limits: PlantLimits
     depth: int
     autostart: bool
+    marker_rate: float = 0.0
 
     @property
     def dt(self):
@@ -242,7 +262,16 @@ def config_from_values(vals):
                      aux_every=int(vals['fast.aux_every']),
                      idle_period=1.0 / float(vals['idle_publish_rate']), arm=arm,
                      x0=np.concatenate([q0, np.zeros(2), z0]), limits=limits,
-                     depth=int(vals['qos.depth']), autostart=bool(vals['autostart']))
+                     depth=int(vals['qos.depth']), autostart=bool(vals['autostart']),
+                     marker_rate=float(vals['markers.rate']))
+
+
+def robot_description(cfg):
+    """Return the URDF of the simulated arm (its parameters, payload and limits)."""
+    arm = cfg.arm
+    torque, velocity, lower, upper, _ = cfg.limits.resolved(arm.n)
+    return arm_urdf(arm.params, position_lower=lower, position_upper=upper, velocity=velocity,
+                    effort=torque, payload_mass=arm.payload_mass, names=convert.JOINT_NAMES)
 
 
 class _Rollout:
@@ -322,6 +351,7 @@ class ArmSimNode(LifecycleNode):
         self._status_pub = self.create_lifecycle_publisher(
             RolloutStatus, 'rollout_status', QoSProfile(depth=100,
                                                         reliability=ReliabilityPolicy.RELIABLE))
+        self._create_viewer_entities(cfg)
         self._entities = [
             self.create_subscription(JointTrajectory, 'torque_profile', self._on_profile,
                                      QoSProfile(depth=10,
@@ -367,11 +397,56 @@ class ArmSimNode(LifecycleNode):
             else:
                 self.destroy_subscription(entity)
         self._entities = []
-        for name in ('_js_pub', '_hand_pub', '_clock_pub', '_executed_pub', '_status_pub'):
+        for name in ('_js_pub', '_hand_pub', '_clock_pub', '_executed_pub', '_status_pub',
+                     '_marker_pub', '_speed_pub'):
             pub = getattr(self, name, None)
             if pub is not None:
                 self.destroy_lifecycle_publisher(pub)
                 setattr(self, name, None)
+        if getattr(self, '_description_pub', None) is not None:
+            self.destroy_publisher(self._description_pub)
+            self._description_pub = None
+        if getattr(self, '_figure_timer', None) is not None:
+            self.destroy_timer(self._figure_timer)
+            self._figure_timer = None
+
+    # ================================================================ viewer data
+    def _create_viewer_entities(self, cfg):
+        """Publish robot_description; create the marker publishers and the figure timer."""
+        # A plain publisher: a lifecycle one drops what is published before activation.
+        self._description_pub = self.create_publisher(String, 'robot_description',
+                                                      markers.latched_qos())
+        self._description_pub.publish(markers.robot_description_msg(robot_description(cfg)))
+        self._drawn = None
+        self._marker_pub = self._speed_pub = self._figure_timer = None
+        if cfg.marker_rate > 0:
+            reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+            self._marker_pub = self.create_lifecycle_publisher(MarkerArray, 'arm_markers',
+                                                               reliable)
+            self._speed_pub = self.create_lifecycle_publisher(
+                Float64MultiArray, 'executed_hand_speed', reliable)
+            self._figure_timer = self.create_timer(1.0 / cfg.marker_rate, self._publish_figure)
+
+    def _publish_figure(self):
+        """Draw the latest published joint state (timer, wall time)."""
+        drawn, pub = self._drawn, self._marker_pub
+        if drawn is None or pub is None or not pub.is_activated:
+            return
+        cfg = self._active_config
+        stamp_ns, q = drawn
+        pub.publish(markers.stick_figure(cfg.arm.joint_positions(q), divmod(stamp_ns, _NS_PER_S),
+                                         markers.figure_lifetime(cfg.marker_rate)))
+
+    def _publish_executed(self, t, states):
+        """Publish a finished rollout's hand path and speed (states (N, 6) at t (N,) s)."""
+        if self._marker_pub is None or not self._marker_pub.is_activated:
+            return
+        hand = self._active_config.arm.forward_kinematics(states[:, :2])
+        stamp = divmod(self._t_ns, _NS_PER_S)
+        self._marker_pub.publish(MarkerArray(markers=[
+            markers.path_marker('executed_path', 0, hand, stamp)]))
+        self._speed_pub.publish(markers.hand_speed_msg(
+            t, hand, f'executed hand speed, m/s, one value every {self._active_config.dt:g} s'))
 
     def _stop_thread(self):
         thread, self._thread = self._thread, None
@@ -625,6 +700,7 @@ class ArmSimNode(LifecycleNode):
             self._executed_pub.publish(convert.encode_joint_trajectory(
                 t, states[:, :2], states[:, 2:4], None, states[:, 4:], frame_id=rollout.id,
                 stamp=divmod(rollout.start_ns, _NS_PER_S)))
+            self._publish_executed(t, states)
         self._publish_status(rollout.id, status, message, rollout.published)
 
     def _publish_status(self, rollout_id, status, message, samples):
@@ -692,6 +768,12 @@ class ArmSimNode(LifecycleNode):
                 if pair is not None:
                     publish_hand(pair[0])
                     publish_clock(pair[1])
+        if self._marker_pub is not None:
+            # The stick figure draws a sample published on both joint_states and hand_position.
+            both = js_at.keys() & aux_at.keys()
+            if both:
+                k = max(both)
+                self._drawn = (int(stamps_ns[k]), states[k, :2].copy())
 
     def _pace(self, stamp_ns):
         """Sleep until the wall time of simulation time `stamp_ns` (real-time mode)."""

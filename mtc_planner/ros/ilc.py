@@ -21,6 +21,11 @@ Interface (names relative to the node's namespace):
   that iteration's figures with the failure; one that fails before any measurement reports
   zeros. ``rollouts`` counts every movement of the arm for the goal, ``wall_time`` runs from
   the goal's arrival;
+- with ``markers.enabled``, publishes ``ilc_markers`` (visualization_msgs/MarkerArray,
+  reliable, frame ``shoulder``) with every iteration: the measured hand path of its nominal
+  rollout (namespace ``ilc_paths``, id = iteration, coloured by iteration; the paths of the
+  previous goal are cleared with DELETEALL at a goal's first iteration;
+  :mod:`mtc_planner.ros.markers`);
 - publishes ``learned_trajectory`` (trajectory_msgs/JointTrajectory, reliable, transient
   local, depth 1; frame_id = goal id) when a run converges or reaches ``max_iterations``: the
   measured positions rad and velocities rad/s of the last command, effort = that command
@@ -63,9 +68,10 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
 from mtc_planner.core.ilc import IlcLearner, IlcProblem, IlcStatus
-from mtc_planner.ros import convert
+from mtc_planner.ros import convert, markers
 from mtc_planner.ros.convert import PlannerDefaults, RequestError
 from mtc_planner.ros.params import (
     ParamSpec,
@@ -147,6 +153,8 @@ PARAMETERS = [
     ParamSpec('qos.depth', 20_000, 'history depth of the joint_states subscription (reliable): '
               'samples of a rollout that may wait unread', low=10, high=10_000_000,
               read_only=True),
+    ParamSpec('markers.enabled', True, 'publish ilc_markers: the hand path of every '
+              'iteration'),
     ParamSpec('autostart', True, 'configure and activate at start', read_only=True),
     *arm_specs('arm', 'model of the goals (inverse kinematics, holding torque)'),
 ]
@@ -732,6 +740,7 @@ class IlcConfig:
     measurement: str
     depth: int
     autostart: bool
+    markers: bool = True
 
 
 def config_from_values(vals):
@@ -770,7 +779,7 @@ def config_from_values(vals):
                      planner_attempts=int(vals['planner.attempts']), defaults=defaults,
                      max_queue=int(vals['max_queue']), measurement=vals['measurement'],
                      depth=int(vals['qos.depth']),
-                     autostart=bool(vals['autostart']))
+                     autostart=bool(vals['autostart']), markers=bool(vals['markers.enabled']))
 
 
 # =========================================================================== the node
@@ -852,6 +861,10 @@ class IlcNode(LifecycleNode):
             QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL),
             qos_overriding_options=overrides)
+        self._marker_pub = self.create_lifecycle_publisher(
+            MarkerArray, 'ilc_markers',
+            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        self._drawn_goal = None
         self._plan_client = self.create_client(ComputePlan, 'compute_plan')
         self._plant = SimulatorPlant(self, cfg.rollout_timeout, cfg.depth, cfg.measurement)
         self.get_logger().info(
@@ -893,6 +906,7 @@ class IlcNode(LifecycleNode):
             self.destroy_client(self._plan_client)
             self.destroy_lifecycle_publisher(self._iteration_pub)
             self.destroy_lifecycle_publisher(self._learned_pub)
+            self.destroy_lifecycle_publisher(self._marker_pub)
             self._iteration_pub = None
 
     def stop(self):
@@ -957,6 +971,10 @@ class IlcNode(LifecycleNode):
             msg.cost_torque_change = float(record.cost)
         msg.stamp = self.get_clock().now().to_msg()
         publisher.publish(msg)
+        if record is not None and self._config.markers:
+            first, self._drawn_goal = self._drawn_goal is not goal, goal
+            self._marker_pub.publish(markers.ilc_iteration_markers(
+                record.iteration, record.hand, (msg.stamp.sec, msg.stamp.nanosec), first))
 
     def _problem(self, goal, cfg):
         """Return the goal's IlcProblem, with its first command."""

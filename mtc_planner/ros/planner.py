@@ -19,7 +19,12 @@ Interface (names relative to the node's namespace, so namespaces and remaps appl
   the arm's current posture (latest ``joint_states``) with the default model and duration,
   publishes the plan, resets the simulator to the plan's initial state (service ``reset``,
   mtc_planner_msgs/ResetArm) and sends the planned torques to it on ``torque_profile``
-  (JointTrajectory, frame_id = the request id ``goal-<n>``), which the simulator plays.
+  (JointTrajectory, frame_id = the request id ``goal-<n>``), which the simulator plays;
+- with ``markers.enabled``, publishes for the latest successful plan ``plan_markers``
+  (visualization_msgs/MarkerArray, frame ``shoulder``, namespaces ``planned_path`` and
+  ``plan_points``: start, goal and via points; :mod:`mtc_planner.ros.markers`) and
+  ``planned_hand_speed`` (std_msgs/Float64MultiArray, m/s, one value a sample), both
+  reliable, transient local, depth 1, after the answer is out.
 
 Every request, whatever its source, goes into one FIFO queue served by one worker thread, so
 answers come in the order requests arrived, a slow solve delays but never loses the requests
@@ -64,11 +69,13 @@ from rclpy.qos import (
 )
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
 from mtc_planner.core.mtc import DEFAULT_METHOD, METHODS, warmup
 from mtc_planner.core.planner import plan
-from mtc_planner.ros import convert
+from mtc_planner.ros import convert, markers
 from mtc_planner.ros.convert import (
     PlannerDefaults,
     PlanOutcome,
@@ -115,6 +122,8 @@ PARAMETERS = [
     ParamSpec('qos.result_depth', 1000, 'history depth of plan_result (reliable): answers a '
               'slow subscriber may fall behind by without losing one', low=1, high=1_000_000,
               read_only=True),
+    ParamSpec('markers.enabled', True, 'publish plan_markers and planned_hand_speed for '
+              'every successful plan (about 1 ms of the worker\'s time a plan)'),
     *arm_specs('arm', 'planning model'),
 ]
 
@@ -146,6 +155,7 @@ class PlannerConfig:
     service_timeout: float
     simulator_timeout: float
     result_depth: int
+    markers: bool = True
 
     def solver_options(self, model, method):
         """Return the keyword options of :func:`~mtc_planner.core.planner.plan` for a model."""
@@ -183,7 +193,7 @@ def config_from_values(vals):
         goal_tolerance=float(vals['goal_tolerance']), max_queue=int(vals['max_queue']),
         service_timeout=float(vals['service_timeout']),
         simulator_timeout=float(vals['simulator_timeout']),
-        result_depth=int(vals['qos.result_depth']))
+        result_depth=int(vals['qos.result_depth']), markers=bool(vals['markers.enabled']))
 
 
 class _Job:
@@ -243,6 +253,10 @@ class PlannerNode(Node):
             JointTrajectory, 'torque_profile',
             QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
             qos_overriding_options=overrides)
+        self._marker_pub = self.create_publisher(MarkerArray, 'plan_markers',
+                                                 markers.latched_qos())
+        self._speed_pub = self.create_publisher(Float64MultiArray, 'planned_hand_speed',
+                                                markers.latched_qos())
         self._reset_client = self.create_client(ResetArm, 'reset',
                                                 callback_group=group)
         self._worker = threading.Thread(target=self._serve, name='planner-worker', daemon=True)
@@ -428,6 +442,12 @@ class PlannerNode(Node):
         job.stamp = stamp
         job.outcome = outcome
         job.done.set()
+        if outcome.ok and self._config.markers and outcome.t.size >= 2:
+            self._marker_pub.publish(markers.plan_markers(outcome.hand, outcome.t,
+                                                          outcome.via_times, stamp))
+            dt = float(outcome.t[1] - outcome.t[0])
+            self._speed_pub.publish(markers.hand_speed_msg(
+                outcome.t, outcome.hand, f'planned hand speed, m/s, one value every {dt:g} s'))
 
     def _stamp(self):
         sec, nanosec = self.get_clock().now().seconds_nanoseconds()
