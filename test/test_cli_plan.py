@@ -152,3 +152,32 @@ def test_stdout_without_output_and_lazy_matplotlib():
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)
     assert KEYS <= set(doc)
+
+
+def test_urdf_is_the_simulators_robot_description(tmp_path, capsys):
+    from mtc_planner.ros import arm_sim
+
+    params = ArmParams.uno1989().to_dict()
+    params['length'] = [0.3, 0.4]
+    arm_file = tmp_path / 'arm.yaml'
+    arm_file.write_text(yaml.safe_dump(params))
+    urdf = tmp_path / 'arm.urdf'
+    assert cli.main(['--urdf', str(urdf), '--arm', str(arm_file), '--payload', '0.5']) == 0
+    values = {spec.name: spec.default for spec in arm_sim.PARAMETERS}
+    values.update({f'arm.{k}': v for k, v in params.items()}, payload_mass=0.5)
+    assert urdf.read_text() == arm_sim.robot_description(arm_sim.config_from_values(values))
+    assert '<cylinder radius="0.02" length="0.4" />' in urdf.read_text()
+    # No movement: nothing planned, nothing on stdout.
+    assert capsys.readouterr().out == ''
+
+
+def test_urdf_of_three_links_and_errors_name_the_option(tmp_path, capsys):
+    params = {'mass': [0.9, 1.1, 0.4], 'length': [0.25, 0.35, 0.12], 'com': [0.11, 0.15, 0.05],
+              'inertia': [0.065, 0.1, 0.0015], 'viscosity': [0.08, 0.08, 0.05]}
+    arm_file = tmp_path / 'arm3.yaml'
+    arm_file.write_text(yaml.safe_dump(params))
+    urdf = tmp_path / 'arm3.urdf'
+    assert cli.main(['--urdf', str(urdf), '--arm', str(arm_file)]) == 0
+    assert 'name="wrist" type="continuous"' in urdf.read_text()
+    assert cli.main(['--urdf', str(tmp_path / 'no' / 'such' / 'dir.urdf')]) == 2
+    assert '--urdf' in capsys.readouterr().err

@@ -14,6 +14,11 @@ rad), ``joint_velocities`` (N x n, rad/s), ``torques`` (N x n, N m), ``cost_torq
 ``iterations``, ``solve_time_s``, ``repeat``, ``backend``, ``message``). Without
 ``--output`` the JSON goes to standard output.
 
+``--urdf FILE`` writes the arm's URDF (the ``robot_description`` that ``arm_sim_node``
+publishes for the same ``--arm`` and ``--payload``, with the simulator's default limits;
+:mod:`mtc_planner.core.urdf`); without ``--start``, ``--goal`` and ``--duration`` nothing is
+planned.
+
 Exit status: 0 success; 2 invalid input (one line on standard error naming the option);
 3 the solver did not converge (the JSON is still written, with ``converged: false``).
 
@@ -26,6 +31,7 @@ Examples
         --duration 1.0 --output plan.json --plot plan.png      (one line)
     mtc-plan --start 0.25 0.40 --goal 0.35 -0.20 --duration 0.8 --gravity 0 9.81
         --elbow negative --repeat 20                           (one line)
+    mtc-plan --urdf arm.urdf --arm my_arm.yaml
 
 """
 
@@ -117,14 +123,14 @@ def build_parser() -> argparse.ArgumentParser:
                 'torque change) and write it as JSON.')
     p.add_argument('--model', choices=MODELS, default='min-torque-change',
                    help='planning model (default: min-torque-change)')
-    p.add_argument('--start', nargs=2, type=_finite, required=True, metavar=('X', 'Y'),
-                   help='start hand position, m')
-    p.add_argument('--goal', nargs=2, type=_finite, required=True, metavar=('X', 'Y'),
-                   help='goal hand position, m')
+    p.add_argument('--start', nargs=2, type=_finite, metavar=('X', 'Y'),
+                   help='start hand position, m (required unless only --urdf is wanted)')
+    p.add_argument('--goal', nargs=2, type=_finite, metavar=('X', 'Y'),
+                   help='goal hand position, m (required unless only --urdf is wanted)')
     p.add_argument('--via', nargs=2, type=_finite, action='append', default=[],
                    metavar=('X', 'Y'), help='via point, m (repeat for several, in order)')
-    p.add_argument('--duration', type=_positive, required=True, metavar='S',
-                   help='movement time, s')
+    p.add_argument('--duration', type=_positive, metavar='S',
+                   help='movement time, s (required unless only --urdf is wanted)')
     p.add_argument('--spring-k', type=_non_negative, metavar='N_PER_M',
                    help='hand spring stiffness, N/m (needs --spring-anchor)')
     p.add_argument('--spring-anchor', nargs=2, type=_finite, metavar=('X', 'Y'),
@@ -146,7 +152,37 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--output', metavar='FILE.json', help='write the JSON here (default stdout)')
     p.add_argument('--plot', metavar='FILE.png',
                    help='draw the hand path beside the speed (and curvature) profile')
+    p.add_argument('--urdf', metavar='FILE.urdf',
+                   help="write the arm's URDF (robot_description) here")
     return p
+
+
+def _write_urdf(args) -> None:
+    """Write the URDF of --arm/--payload to args.urdf, or raise _UsageError."""
+    # The simulator's own description for two links, so the file equals what it publishes.
+    from mtc_planner.ros import arm_sim
+    from mtc_planner.core.urdf import arm_urdf
+
+    params = _load_arm_params(args.arm) if args.arm else ArmParams.uno1989()
+    vals = {spec.name: spec.default for spec in arm_sim.PARAMETERS}
+    vals['payload_mass'] = float(args.payload)
+    try:
+        if params.n == 2:
+            vals.update({f'arm.{k}': v for k, v in params.to_dict().items()})
+            text = arm_sim.robot_description(arm_sim.config_from_values(vals))
+        else:
+            # The simulator has two joints: other arms get its torque and velocity limits
+            # and unbounded (continuous) joints.
+            text = arm_urdf(params, velocity=vals['limits.velocity'],
+                            effort=vals['limits.torque'], payload_mass=args.payload)
+    except ValueError as exc:
+        raise _UsageError(f'argument --arm: {exc}') from None
+    try:
+        with open(args.urdf, 'w', encoding='utf-8') as f:
+            f.write(text)
+    except OSError as exc:
+        raise _UsageError(f'argument --urdf: cannot write {args.urdf!r}: {exc.strerror}') \
+            from None
 
 
 def _load_arm_params(path: str) -> ArmParams:
@@ -296,6 +332,14 @@ def main(argv=None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
+        if args.urdf:
+            _write_urdf(args)
+        missing = [f'--{name}' for name in ('start', 'goal', 'duration')
+                   if getattr(args, name) is None]
+        if args.urdf and len(missing) == 3:
+            return EXIT_OK
+        if missing:
+            raise _UsageError(f'the following arguments are required: {", ".join(missing)}')
         problem = _problem(args)
         options = {} if args.method is None else {'method': args.method}
         if args.model == 'min-torque-change':
