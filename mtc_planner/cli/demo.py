@@ -51,12 +51,15 @@ from mtc_planner.core.arm import Arm
 from mtc_planner.core.targets import MOVEMENTS
 from mtc_planner.ros.dds_env import clean_stale_shm, local_ros_env
 
-__all__ = ['main', 'Demo', 'Child', 'SCENARIOS', 'plan_and_play']
+__all__ = ['main', 'Demo', 'Child', 'SCENARIOS', 'plan_and_play', 'FOXGLOVE_LAYOUT',
+           'foxglove_line']
 
 # Seconds allowed for each stage of stopping a child: after SIGINT, after SIGTERM.
 _STOP_GRACE = (5.0, 3.0)
 # PR_SET_PDEATHSIG: the kernel sends the child this signal when the demo process dies.
 _PR_SET_PDEATHSIG = 1
+#: The Foxglove layout of the recordings, in the repository (colcon installs it in share/).
+FOXGLOVE_LAYOUT = Path(__file__).resolve().parents[2] / 'docs' / 'foxglove' / 'mtc_planner.json'
 
 
 class DemoError(RuntimeError):
@@ -635,8 +638,26 @@ def _summary_lines(summary):
     lines += [f'skipped      {name} ({why})' for name, why in summary['skipped'].items()]
     lines.append(f"plot         {summary['plot']}")
     lines.append(f"recording    {summary['recording'] or 'none (no recorder installed)'}")
+    if summary.get('foxglove'):
+        lines.append(f"foxglove     {summary['foxglove']}")
     lines.append(f"run folder   {summary['out_dir']}")
     return lines
+
+
+def foxglove_line(bag_dir):
+    """Return how to open the recording in `bag_dir` with the project's Foxglove layout."""
+    mcaps = sorted(Path(bag_dir).glob('*.mcap'))
+    target = mcaps[0] if mcaps else Path(bag_dir)
+    layout = FOXGLOVE_LAYOUT
+    if not layout.exists():
+        try:
+            from ament_index_python.packages import get_package_share_directory
+            layout = Path(get_package_share_directory('mtc_planner')) / 'foxglove' / \
+                layout.name
+        except (ImportError, LookupError, ValueError):
+            pass
+    return (f'open {target} in Foxglove (Open local file) and import the layout '
+            f'{layout} (Layouts > Import from file)')
 
 
 def build_parser():
@@ -717,6 +738,7 @@ def main(argv=None):
                           for name, (code, how) in stopped.items()}
     if demo.bag_dir is not None and demo.bag_dir.exists():
         summary['recording'] = str(demo.bag_dir)
+        summary['foxglove'] = foxglove_line(demo.bag_dir)
     with open(out_dir / 'summary.json', 'w', encoding='utf-8') as f:
         json.dump(summary, f, indent=2)
     if status == 0:

@@ -37,8 +37,9 @@ Interface (names relative to the node's namespace):
   (:func:`robot_description`, :mod:`mtc_planner.core.urdf`), once at configure; the joint
   names of joint_states are its joints;
 - publishes ``arm_markers`` (visualization_msgs/MarkerArray, frame ``shoulder``): the arm as a
-  stick figure (namespace ``arm``) ``markers.rate`` times a second of wall time, stamped with
-  the joint_states sample it draws (the latest published with a hand_position), and the hand
+  stick figure (namespace ``arm``) up to ``markers.rate`` times a second of wall time, from
+  the simulation thread right after the block it draws from (the block's last sample that
+  went out on both joint_states and hand_position, with its stamp), and the hand
   path of each rollout as it ends (``executed_path``); with it ``executed_hand_speed``
   (std_msgs/Float64MultiArray, m/s, one value a step of the rollout). ``markers.rate`` 0 turns
   all three off. Namespaces and lifetimes: :mod:`mtc_planner.ros.markers`.
@@ -406,9 +407,6 @@ class ArmSimNode(LifecycleNode):
         if getattr(self, '_description_pub', None) is not None:
             self.destroy_publisher(self._description_pub)
             self._description_pub = None
-        if getattr(self, '_figure_timer', None) is not None:
-            self.destroy_timer(self._figure_timer)
-            self._figure_timer = None
 
     # ================================================================ viewer data
     def _create_viewer_entities(self, cfg):
@@ -417,25 +415,27 @@ class ArmSimNode(LifecycleNode):
         self._description_pub = self.create_publisher(String, 'robot_description',
                                                       markers.latched_qos())
         self._description_pub.publish(markers.robot_description_msg(robot_description(cfg)))
-        self._drawn = None
-        self._marker_pub = self._speed_pub = self._figure_timer = None
+        self._next_figure = 0.0
+        self._marker_pub = self._speed_pub = None
         if cfg.marker_rate > 0:
             reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
             self._marker_pub = self.create_lifecycle_publisher(MarkerArray, 'arm_markers',
                                                                reliable)
             self._speed_pub = self.create_lifecycle_publisher(
                 Float64MultiArray, 'executed_hand_speed', reliable)
-            self._figure_timer = self.create_timer(1.0 / cfg.marker_rate, self._publish_figure)
 
-    def _publish_figure(self):
-        """Draw the latest published joint state (timer, wall time)."""
-        drawn, pub = self._drawn, self._marker_pub
-        if drawn is None or pub is None or not pub.is_activated:
+    def _publish_figure(self, stamp_ns, q):
+        """Draw joint angles q (rad) published at `stamp_ns`, if a figure is due (wall time)."""
+        now = time.monotonic()
+        if now < self._next_figure or not self._marker_pub.is_activated:
             return
         cfg = self._active_config
-        stamp_ns, q = drawn
-        pub.publish(markers.stick_figure(cfg.arm.joint_positions(q), divmod(stamp_ns, _NS_PER_S),
-                                         markers.figure_lifetime(cfg.marker_rate)))
+        period = 1.0 / cfg.marker_rate
+        # Due times on the rate's grid; a late figure restarts the grid instead of bursting.
+        self._next_figure = max(self._next_figure + period, now)
+        self._marker_pub.publish(markers.stick_figure(
+            cfg.arm.joint_positions(q), divmod(stamp_ns, _NS_PER_S),
+            markers.figure_lifetime(cfg.marker_rate)))
 
     def _publish_executed(self, t, states):
         """Publish a finished rollout's hand path and speed (states (N, 6) at t (N,) s)."""
@@ -773,7 +773,7 @@ class ArmSimNode(LifecycleNode):
             both = js_at.keys() & aux_at.keys()
             if both:
                 k = max(both)
-                self._drawn = (int(stamps_ns[k]), states[k, :2].copy())
+                self._publish_figure(int(stamps_ns[k]), states[k, :2])
 
     def _pace(self, stamp_ns):
         """Sleep until the wall time of simulation time `stamp_ns` (real-time mode)."""
