@@ -184,6 +184,10 @@ def _simulator(res) -> list:
                  f"executed_trajectory whole): {_num(dec.get('wall_s'))} s, "
                  f"**{_num(dec.get('real_time_factor'))} x**. One joint_states message costs "
                  f"{_num(sim.get('joint_states_publish_us'))} us")
+    off = sim.get('markers_off')
+    if off:
+        text += (f"; without the markers (`markers.rate:=0`): {_num(off.get('wall_s'))} s, so "
+                 f"the markers cost {_num(100 * sim.get('markers_overhead', float('nan')))} %")
     text += (f"; the core plant alone in process: {_num(core.get('real_time_factor'))} x. "
              f"Executed states equal the core plant's: "
              f"{'yes' if sim.get('correct') else 'NO'}.")

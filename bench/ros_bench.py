@@ -341,13 +341,19 @@ _RESET_ATTEMPTS = 4
 _SIM_FAST_EVERY = 10
 
 
-def _simulator_runs(t, z, x0, expect, repeats, every) -> list:
-    """Play the profile `repeats` times on a fresh ``arm_sim_node``; return one row a run."""
+def _simulator_runs(t, z, x0, expect, repeats, every, markers_rate=None) -> list:
+    """
+    Play the profile `repeats` times on a fresh ``arm_sim_node``; return one row a run.
+
+    `markers_rate` sets ``markers.rate`` (None: the node's default); this process subscribes
+    to arm_markers (reliable) as a viewer would.
+    """
     from mtc_planner_msgs.msg import RolloutStatus
     from mtc_planner_msgs.srv import ResetArm
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory
+    from visualization_msgs.msg import MarkerArray
 
     from mtc_planner.ros import convert
 
@@ -367,9 +373,14 @@ def _simulator_runs(t, z, x0, expect, repeats, every) -> list:
         ros.node.create_subscription(JointState, 'joint_states',
                                      lambda d: counter.__setitem__(0, counter[0] + 1),
                                      reliable, raw=True)
+        ros.node.create_subscription(MarkerArray, 'arm_markers', lambda d: None, reliable,
+                                     raw=True)
         pub = ros.node.create_publisher(JointTrajectory, 'torque_profile', reliable)
+        options = {'fast.joint_states_every': every}
+        if markers_rate is not None:
+            options['markers.rate'] = float(markers_rate)
         ros.start('mtc_planner.ros.arm_sim', real_time=False,
-                  rate=float(round(1.0 / (t[1] - t[0]), 6)), **{'fast.joint_states_every': every})
+                  rate=float(round(1.0 / (t[1] - t[0]), 6)), **options)
         client = ros.node.create_client(ResetArm, 'reset')
         ros.spin_until(lambda: client.service_is_ready() and pub.get_subscription_count() > 0
                        and ros.node.count_publishers('rollout_status') > 0
@@ -449,7 +460,10 @@ def simulator_speed(quick: bool = False, duration: float = None, repeats: int = 
         ``joint_states_every``); ``joint_states_publish_us``: the wall time one more
         joint_states message costs (the difference of the two medians over the difference
         of their sample counts); ``core_plant``: the core plant's own speed in this process,
-        without ROS, with a cProfile of it.
+        without ROS, with a cProfile of it; ``markers_off``: the default setting again with
+        ``markers.rate:=0`` (no arm_markers, no executed_hand_speed; robot_description is
+        published once either way), and ``markers_overhead``: the default's median wall time
+        over that one's, minus 1 (issue 18 allows 0.05).
 
     """
     duration = duration or (2.0 if quick else 10.0)
@@ -461,6 +475,7 @@ def simulator_speed(quick: bool = False, duration: float = None, repeats: int = 
     every_step = _speed(duration, _simulator_runs(t, z, x0, expect, repeats, 1))
     decimated = _speed(duration, _simulator_runs(t, z, x0, expect, repeats, _SIM_FAST_EVERY))
     decimated['joint_states_every'] = _SIM_FAST_EVERY
+    markers_off = _speed(duration, _simulator_runs(t, z, x0, expect, repeats, 1, 0.0))
     extra = every_step['runs'][0]['expected_samples'] - decimated['runs'][0]['expected_samples']
     # The core plant alone (no ROS, no publishing), in blocks of the node's fast default size,
     # separates the integrator's own speed from the node's.
@@ -468,8 +483,9 @@ def simulator_speed(quick: bool = False, duration: float = None, repeats: int = 
     return {'rate_hz': 1.0 / dt, 'simulated_s': duration, **every_step,
             'joint_states_every': 1, 'decimated': decimated,
             'joint_states_publish_us': (every_step['wall_s'] - decimated['wall_s']) / extra * 1e6,
-            'core_plant': core,
-            'correct': every_step['correct'] and decimated['correct']}
+            'core_plant': core, 'markers_off': markers_off,
+            'markers_overhead': every_step['wall_s'] / markers_off['wall_s'] - 1.0,
+            'correct': every_step['correct'] and decimated['correct'] and markers_off['correct']}
 
 
 def learning_over_ros(quick: bool = False) -> dict:

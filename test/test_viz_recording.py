@@ -99,8 +99,14 @@ def recording(tmp_path_factory):
                          and run.ilc_goal.get_subscription_count() > 1
                          and run.node.count_publishers('/joint_states') > 0,
                          'the planner and the learning controller', TIMEOUT)
-        # The planner plans from the posture of the latest joint_states.
-        graph.wait_for_message(String, 'robot_description', qos=LATCHED, timeout=TIMEOUT)
+        # A subscription is on the graph before the publishers have matched it: the idle
+        # simulator's re-published state reaching the recorder says they have (and the
+        # planner plans from the posture of the latest joint_states).
+        graph.wait_for_message(
+            RecorderStatus, 'recorder_status',
+            lambda s: all(_counts(s).get(t, 0) >= 1 for t in (
+                '/joint_states', '/hand_position', '/arm_markers', '/robot_description')),
+            timeout=TIMEOUT)
         goal = PointStamped()
         goal.point.x, goal.point.y = GOAL
         run.goal.publish(goal)
@@ -150,7 +156,7 @@ def decoded(recording):
 
 
 def _marker_fields(marker):
-    """The fields compared between readers, as plain Python values."""
+    """Return the fields compared between readers, as plain Python values."""
     return (marker.header.frame_id, marker.header.stamp.sec, marker.header.stamp.nanosec,
             marker.ns, marker.id, marker.type, marker.action, marker.lifetime.sec,
             marker.lifetime.nanosec, marker.pose.position.x, marker.pose.position.y,

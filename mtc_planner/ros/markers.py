@@ -167,7 +167,9 @@ def path_marker(ns, marker_id, hand, stamp, rgba=_EXECUTED, lifetime=0.0):
     Parameters
     ----------
     ns : str
+        Namespace (one of :data:`NAMESPACES`).
     marker_id : int
+        Id within the namespace.
     hand : array_like, shape (N, 2)
         Hand positions, m.
     stamp : (int, int)
@@ -241,9 +243,11 @@ def ilc_iteration_markers(iteration, hand, stamp, first):
     Parameters
     ----------
     iteration : int
+        Iteration number (0: the first command); also the marker's id.
     hand : array_like, shape (N, 2)
         Measured hand path of the iteration's nominal rollout, m.
     stamp : (int, int)
+        ``(sec, nanosec)`` of the report.
     first : bool
         The goal's first report: clear the previous goal's paths first (DELETEALL).
 
