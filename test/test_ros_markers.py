@@ -106,3 +106,14 @@ def test_hand_speed_of_a_circle_at_constant_angular_rate():
     np.testing.assert_allclose(speed[[0, -1]], 0.6, rtol=2e-3)   # one-sided at the ends
     assert msg.layout.dim[0].size == 1001
     assert msg.layout.dim[0].label.startswith('speed')
+
+
+def test_reused_stick_figure_equals_a_new_one():
+    arm = Arm()
+    figure = markers.StickFigure(2, 1.0)
+    for q, stamp in (([0.5, 1.7], (1, 2)), ([-0.3, 2.2], (3, 4))):
+        joints = arm.joint_positions(np.array(q))
+        assert serialize_message(figure.update(joints, stamp)) == \
+            serialize_message(markers.stick_figure(joints, stamp, 1.0))
+    with pytest.raises(ValueError, match='finite'):
+        figure.update([[0.0, 0.0], [math.inf, 0.0], [0.0, 0.0]], (0, 0))

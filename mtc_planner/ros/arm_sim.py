@@ -423,6 +423,12 @@ class ArmSimNode(LifecycleNode):
                                                                reliable)
             self._speed_pub = self.create_lifecycle_publisher(
                 Float64MultiArray, 'executed_hand_speed', reliable)
+            # The first message of each type loads its type support (tens of ms): here, not
+            # in the first rollout.
+            q0 = cfg.x0[:2]
+            self._figure = markers.StickFigure(cfg.arm.n, markers.figure_lifetime(cfg.marker_rate))
+            markers.path_marker('executed_path', 0, cfg.arm.joint_positions(q0), (0, 0))
+            markers.hand_speed_msg([0.0, cfg.dt], np.zeros((2, 2)), '')
 
     def _publish_figure(self, stamp_ns, q):
         """Draw joint angles q (rad) published at `stamp_ns`, if a figure is due (wall time)."""
@@ -433,9 +439,8 @@ class ArmSimNode(LifecycleNode):
         period = 1.0 / cfg.marker_rate
         # Due times on the rate's grid; a late figure restarts the grid instead of bursting.
         self._next_figure = max(self._next_figure + period, now)
-        self._marker_pub.publish(markers.stick_figure(
-            cfg.arm.joint_positions(q), divmod(stamp_ns, _NS_PER_S),
-            markers.figure_lifetime(cfg.marker_rate)))
+        self._marker_pub.publish(self._figure.update(cfg.arm.joint_positions(q),
+                                                     divmod(stamp_ns, _NS_PER_S)))
 
     def _publish_executed(self, t, states):
         """Publish a finished rollout's hand path and speed (states (N, 6) at t (N,) s)."""

@@ -47,7 +47,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import ColorRGBA, Float64MultiArray, MultiArrayDimension, String
 from visualization_msgs.msg import Marker, MarkerArray
 
-__all__ = ['FRAME', 'MAX_PATH_POINTS', 'NAMESPACES', 'latched_qos', 'stick_figure',
+__all__ = ['FRAME', 'MAX_PATH_POINTS', 'NAMESPACES', 'latched_qos', 'stick_figure', 'StickFigure',
            'path_marker', 'plan_markers', 'ilc_iteration_markers', 'iteration_colour',
            'hand_speed_msg', 'robot_description_msg', 'figure_lifetime']
 
@@ -158,6 +158,47 @@ def stick_figure(joints, stamp, lifetime):
     spheres.color = _colour(_JOINT)
     spheres.points = list(points)
     return MarkerArray(markers=[links, spheres])
+
+
+class StickFigure:
+    """
+    A reusable :func:`stick_figure` message: only the stamp and the points change.
+
+    Building the markers anew costs about 0.5 ms; updating them in place a tenth of that, which
+    the simulator pays from its simulation thread.
+
+    Parameters
+    ----------
+    n : int
+        Number of links.
+    lifetime : float
+        s.
+
+    """
+
+    def __init__(self, n, lifetime):
+        self.message = stick_figure(np.zeros((n + 1, 2)), (0, 0), lifetime)
+        self._points = [list(m.points) for m in self.message.markers]
+
+    def update(self, joints, stamp):
+        """
+        Return the message for joint positions (n+1, 2), m, at ``stamp`` (sec, nanosec).
+
+        Raises
+        ------
+        ValueError
+            If a position is not finite.
+
+        """
+        joints = np.asarray(joints, dtype=float)
+        if not np.all(np.isfinite(joints)):
+            raise ValueError('marker points must be finite')
+        rows = joints.tolist()
+        for marker, points in zip(self.message.markers, self._points):
+            marker.header.stamp.sec, marker.header.stamp.nanosec = int(stamp[0]), int(stamp[1])
+            for point, (x, y) in zip(points, rows):
+                point.x, point.y = x, y
+        return self.message
 
 
 def path_marker(ns, marker_id, hand, stamp, rgba=_EXECUTED, lifetime=0.0):
