@@ -705,8 +705,10 @@ class ArmSimNode(LifecycleNode):
             self._executed_pub.publish(convert.encode_joint_trajectory(
                 t, states[:, :2], states[:, 2:4], None, states[:, 4:], frame_id=rollout.id,
                 stamp=divmod(rollout.start_ns, _NS_PER_S)))
-            self._publish_executed(t, states)
         self._publish_status(rollout.id, status, message, rollout.published)
+        if executed:
+            # Viewer data after the status: a controller waiting for it is not delayed.
+            self._publish_executed(t, states)
 
     def _publish_status(self, rollout_id, status, message, samples):
         msg = RolloutStatus(rollout_id=rollout_id, status=status, message=message,

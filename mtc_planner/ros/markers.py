@@ -38,6 +38,7 @@ std_msgs/Float64MultiArray of |dp/dt| in m/s, one value per sample of the plan o
 hand path (:func:`numpy.gradient`), so planner and simulator compute it alike.
 """
 
+from array import array
 import math
 
 from builtin_interfaces.msg import Duration
@@ -325,7 +326,9 @@ def hand_speed_msg(t, hand, label):
     hand = np.asarray(hand, dtype=float).reshape(-1, 2)
     speed = np.linalg.norm(np.gradient(hand, t, axis=0), axis=1) if t.size >= 2 \
         else np.zeros(t.size)
-    msg = Float64MultiArray(data=speed.tolist())
+    data = array('d')
+    data.frombytes(np.ascontiguousarray(speed, dtype=np.float64).tobytes())
+    msg = Float64MultiArray(data=data)
     msg.layout.dim = [MultiArrayDimension(label=label, size=int(speed.size),
                                           stride=int(speed.size))]
     return msg
