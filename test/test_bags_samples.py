@@ -16,12 +16,15 @@ from mtc_planner.bag import reader
 from mtc_planner.core.targets import MOVEMENTS
 
 BAGS = Path(__file__).resolve().parent.parent / 'bags'
-PLAN_TOPICS = {'/plan_request', '/plan_result', '/planned_trajectory'}
+#: What a viewer draws (issue 18): the robot model, markers, hand speeds.
+VIEWER_TOPICS = {'/robot_description', '/plan_markers', '/planned_hand_speed'}
+PLAN_TOPICS = {'/plan_request', '/plan_result', '/planned_trajectory'} | VIEWER_TOPICS
 #: Recording name -> (movement, topics that must hold messages).
 SAMPLES = {
     'free_learned': ('fig3b', {'/ilc_goal', '/ilc_iteration', '/learned_trajectory',
                                '/plan_result', '/planned_trajectory', '/rollout_status',
-                               '/executed_trajectory'}),
+                               '/executed_trajectory', '/arm_markers', '/ilc_markers',
+                               '/executed_hand_speed'} | VIEWER_TOPICS),
     'via_point_plan': ('fig5b', PLAN_TOPICS),
     'spring_plan': ('fig6c', PLAN_TOPICS),
 }
@@ -107,3 +110,21 @@ def test_learned_movement_reaches_the_goal():
     assert final.terminal_position_error < 1e-4
     learned, = decoded['/learned_trajectory']
     assert learned.header.frame_id == goal.request_id
+
+
+@pytest.mark.parametrize('name', sorted(SAMPLES))
+def test_sample_markers_are_in_the_shoulder_frame_with_known_namespaces(name):
+    from mtc_planner.ros import markers
+
+    decoded = _decoded(name)
+    count = 0
+    for topic in ('/arm_markers', '/plan_markers', '/ilc_markers'):
+        for array in decoded.get(topic, []):
+            for marker in array.markers:
+                assert marker.header.frame_id == markers.FRAME
+                assert marker.ns in markers.NAMESPACES
+                assert all(np.isfinite([p.x, p.y, p.z]).all() for p in marker.points)
+                count += 1
+    assert count > 0
+    (description,) = decoded['/robot_description']
+    assert '<link name="shoulder" />' in description.data

@@ -13,6 +13,9 @@ Demo`, drives one scenario, stops the recording and the nodes:
 - ``via_point_plan``: T3 -> P1 -> T5 (``fig5b``) planned by both models;
 - ``spring_plan``: T4 -> T6 against the 70 N/m spring (``fig6c``) planned by both models.
 
+Every recording holds the viewer topics too (``robot_description``, the markers and hand
+speeds of :mod:`mtc_planner.ros.markers`), for ``docs/foxglove/mtc_planner.json``.
+
 Chunks are zstd-compressed. A recording over :data:`MAX_BYTES` is made again without its
 1 kHz streams (``joint_states``, ``hand_position``; ``executed_trajectory`` holds each rollout
 whole). Existing recordings of the same name are replaced. Exit status: 0 on success, 1 when
@@ -33,10 +36,12 @@ MAX_BYTES = 2 * 1024 * 1024
 #: Topics of the learned movement; the last two are the 1 kHz streams dropped if too large.
 LEARN_TOPICS = ('ilc_goal', 'ilc_iteration', 'learned_trajectory', 'plan_result',
                 'planned_trajectory', 'rollout_status', 'executed_trajectory',
-                'joint_states', 'hand_position')
+                'robot_description', 'arm_markers', 'plan_markers', 'ilc_markers',
+                'planned_hand_speed', 'executed_hand_speed', 'joint_states', 'hand_position')
 FAST_TOPICS = ('joint_states', 'hand_position')
 #: Topics of the plans.
-PLAN_TOPICS = ('plan_request', 'plan_result', 'planned_trajectory')
+PLAN_TOPICS = ('plan_request', 'plan_result', 'planned_trajectory', 'robot_description',
+               'plan_markers', 'planned_hand_speed')
 #: Planning models of the plan recordings, in order.
 MODELS = ('min-torque-change', 'min-jerk')
 #: Bound of the nodes' start-up, s (a cold cache compiles the solver kernels).
