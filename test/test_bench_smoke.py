@@ -168,3 +168,5 @@ def test_simulator_executes_the_profile():
     from bench import ros_bench
     out = ros_bench.simulator_speed(duration=0.3, repeats=1)
     assert out['correct'], out['runs']
+    # The same profile without markers (issue 18's comparison) is measured and correct too.
+    assert out['markers_off']['correct'] and 'markers_overhead' in out
