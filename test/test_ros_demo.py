@@ -46,7 +46,8 @@ def test_demo_runs_and_cleans_up(tmp_path, ros_env):
                            str(tmp_path), '--scenario', 'plan_and_play'], env=ros_env,
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    for line in ('movement     fig3f', 'C_T', 'final error', 'plot', 'recording'):
+    for line in ('movement     fig3f', 'C_T', 'final error', 'plot', 'recording',
+                 'foxglove     open', 'mtc_planner.json'):
         assert line in proc.stdout
     folder, summary = _run_folder(tmp_path)
     (scenario,) = summary['scenarios']
