@@ -113,7 +113,15 @@ def test_reused_stick_figure_equals_a_new_one():
     figure = markers.StickFigure(2, 1.0)
     for q, stamp in (([0.5, 1.7], (1, 2)), ([-0.3, 2.2], (3, 4))):
         joints = arm.joint_positions(np.array(q))
-        assert serialize_message(figure.update(joints, stamp)) == \
-            serialize_message(markers.stick_figure(joints, stamp, 1.0))
-    with pytest.raises(ValueError, match='finite'):
-        figure.update([[0.0, 0.0], [math.inf, 0.0], [0.0, 0.0]], (0, 0))
+        fresh = markers.stick_figure(joints, stamp, 1.0)
+        assert serialize_message(figure.update(joints, stamp)) == serialize_message(fresh)
+        # The patched bytes decode to the fresh message's values.
+        back = deserialize_message(figure.serialized(joints, stamp), MarkerArray)
+        for ours, theirs in zip(back.markers, fresh.markers):
+            np.testing.assert_array_equal(_xy(ours), _xy(theirs))
+            assert (ours.header.stamp.sec, ours.header.stamp.nanosec) == stamp
+            assert (ours.ns, ours.id, ours.type, ours.lifetime.sec) == \
+                (theirs.ns, theirs.id, theirs.type, theirs.lifetime.sec)
+    for bad in (figure.update, figure.serialized):
+        with pytest.raises(ValueError, match='finite'):
+            bad([[0.0, 0.0], [math.inf, 0.0], [0.0, 0.0]], (0, 0))

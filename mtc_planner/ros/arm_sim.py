@@ -439,8 +439,8 @@ class ArmSimNode(LifecycleNode):
         period = 1.0 / cfg.marker_rate
         # Due times on the rate's grid; a late figure restarts the grid instead of bursting.
         self._next_figure = max(self._next_figure + period, now)
-        self._marker_pub.publish(self._figure.update(cfg.arm.joint_positions(q),
-                                                     divmod(stamp_ns, _NS_PER_S)))
+        self._marker_pub.publish(self._figure.serialized(cfg.arm.joint_positions(q),
+                                                         divmod(stamp_ns, _NS_PER_S)))
 
     def _publish_executed(self, t, states):
         """Publish a finished rollout's hand path and speed (states (N, 6) at t (N,) s)."""

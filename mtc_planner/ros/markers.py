@@ -40,6 +40,7 @@ hand path (:func:`numpy.gradient`), so planner and simulator compute it alike.
 
 from array import array
 import math
+import struct
 
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point
@@ -157,7 +158,7 @@ def stick_figure(joints, stamp, lifetime):
     spheres = _marker('arm', 1, Marker.SPHERE_LIST, stamp, lifetime)
     spheres.scale.x = spheres.scale.y = spheres.scale.z = _JOINT_DIAMETER
     spheres.color = _colour(_JOINT)
-    spheres.points = list(points)
+    spheres.points = _points(joints)
     return MarkerArray(markers=[links, spheres])
 
 
@@ -180,6 +181,50 @@ class StickFigure:
     def __init__(self, n, lifetime):
         self.message = stick_figure(np.zeros((n + 1, 2)), (0, 0), lifetime)
         self._points = [list(m.points) for m in self.message.markers]
+        # Offsets of the stamps and the points' x and y in the message's CDR bytes, found
+        # from distinct sentinel values: serialized() then writes only those numbers.
+        from rclpy.serialization import serialize_message
+
+        probe = stick_figure(np.zeros((n + 1, 2)), (0, 0), lifetime)
+        for k, marker in enumerate(probe.markers):
+            marker.header.stamp.sec, marker.header.stamp.nanosec = 1_234_567_890 + k, \
+                987_654_320 + k
+            for i, point in enumerate(marker.points):
+                point.x, point.y = _sentinel(k, i, 0), _sentinel(k, i, 1)
+        self._template = bytearray(serialize_message(self.message))
+        data = bytes(serialize_message(probe))
+        self._stamps = [(_offset(data, struct.pack('<i', 1_234_567_890 + k)),
+                         _offset(data, struct.pack('<I', 987_654_320 + k)))
+                        for k in range(len(probe.markers))]
+        self._xy = [[(_offset(data, struct.pack('<d', _sentinel(k, i, 0))),
+                      _offset(data, struct.pack('<d', _sentinel(k, i, 1))))
+                     for i in range(n + 1)] for k in range(len(probe.markers))]
+
+    def serialized(self, joints, stamp):
+        """
+        Return the CDR bytes of the message for joints (n+1, 2), m, at ``stamp``.
+
+        The same bytes as serializing :meth:`update`'s message, in a few microseconds instead
+        of a third of a millisecond (rclpy's conversion of a MarkerArray).
+
+        Raises
+        ------
+        ValueError
+            If a position is not finite.
+
+        """
+        joints = np.asarray(joints, dtype=float)
+        if not np.all(np.isfinite(joints)):
+            raise ValueError('marker points must be finite')
+        rows = joints.tolist()
+        data = bytearray(self._template)
+        for (sec_at, nsec_at), points in zip(self._stamps, self._xy):
+            struct.pack_into('<i', data, sec_at, int(stamp[0]))
+            struct.pack_into('<I', data, nsec_at, int(stamp[1]))
+            for (x_at, y_at), (x, y) in zip(points, rows):
+                struct.pack_into('<d', data, x_at, x)
+                struct.pack_into('<d', data, y_at, y)
+        return bytes(data)
 
     def update(self, joints, stamp):
         """
@@ -200,6 +245,19 @@ class StickFigure:
             for point, (x, y) in zip(points, rows):
                 point.x, point.y = x, y
         return self.message
+
+
+def _sentinel(marker, point, axis):
+    """Return a double no marker field holds by chance (for locating fields in CDR)."""
+    return 1.0e-300 * (1 + marker * 1000 + point * 10 + axis) * math.pi
+
+
+def _offset(data, pattern):
+    """Return the only offset of `pattern` in `data`; ValueError if not exactly one."""
+    first = data.find(pattern)
+    if first < 0 or data.find(pattern, first + 1) >= 0:
+        raise ValueError('cannot locate a field in the serialized stick figure')
+    return first
 
 
 def path_marker(ns, marker_id, hand, stamp, rgba=_EXECUTED, lifetime=0.0):
