@@ -99,10 +99,7 @@ def _colour(rgba):
 
 def _points(xy):
     """Return geometry_msgs/Point at z = 0 for positions (m, 2), m; ValueError if not finite."""
-    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-    if not np.all(np.isfinite(xy)):
-        raise ValueError('marker points must be finite')
-    return [Point(x=x, y=y, z=0.0) for x, y in xy.tolist()]
+    return [Point(x=x, y=y, z=0.0) for x, y in _finite_rows(xy)]
 
 
 def _marker(ns, marker_id, kind, stamp, lifetime=0.0, frame=FRAME):
@@ -213,10 +210,7 @@ class StickFigure:
             If a position is not finite.
 
         """
-        joints = np.asarray(joints, dtype=float)
-        if not np.all(np.isfinite(joints)):
-            raise ValueError('marker points must be finite')
-        rows = joints.tolist()
+        rows = _finite_rows(joints)
         data = bytearray(self._template)
         for (sec_at, nsec_at), points in zip(self._stamps, self._xy):
             struct.pack_into('<i', data, sec_at, int(stamp[0]))
@@ -236,15 +230,20 @@ class StickFigure:
             If a position is not finite.
 
         """
-        joints = np.asarray(joints, dtype=float)
-        if not np.all(np.isfinite(joints)):
-            raise ValueError('marker points must be finite')
-        rows = joints.tolist()
+        rows = _finite_rows(joints)
         for marker, points in zip(self.message.markers, self._points):
             marker.header.stamp.sec, marker.header.stamp.nanosec = int(stamp[0]), int(stamp[1])
             for point, (x, y) in zip(points, rows):
                 point.x, point.y = x, y
         return self.message
+
+
+def _finite_rows(xy):
+    """Return positions (m, 2) as lists of floats; ValueError if one is not finite."""
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    if not np.all(np.isfinite(xy)):
+        raise ValueError('marker points must be finite')
+    return xy.tolist()
 
 
 def _sentinel(marker, point, axis):
