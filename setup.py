@@ -32,6 +32,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/launch', glob('launch/*.py')),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/foxglove', glob('docs/foxglove/*.json')),
     ],
     install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'mcap', 'mcap-ros2-support'],
     extras_require={
@@ -41,7 +42,7 @@ setup(
         # distribution of these names exists, and a hard requirement would make setuptools'
         # console scripts refuse to start.
         'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces'],
-        'test': ['pytest', 'hypothesis'],
+        'test': ['pytest', 'hypothesis', 'yourdfpy'],
         'plot': ['matplotlib'],
         'fast': ['numba'],
     },

@@ -24,6 +24,8 @@
       real_time_arm: true      # arm time = latest joint_states stamp + wall time since (false: stamp)
     qos:
       result_depth: 1000       # messages, history of plan_result (read-only)
+    markers:
+      enabled: true            # publish plan_markers and planned_hand_speed for each successful plan
     arm:                       # planning model: Uno, Kawato & Suzuki (1989) Table 1, shoulder then elbow
       mass: [0.9, 1.1]         # kg
       length: [0.25, 0.35]     # m

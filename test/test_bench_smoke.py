@@ -176,6 +176,8 @@ def test_simulator_executes_the_profile():
     from bench import ros_bench
     out = ros_bench.simulator_speed(duration=0.3, repeats=1)
     assert out['correct'], out['runs']
+    # The same profile without markers (issue 18's comparison) is measured and correct too.
+    assert out['markers_off']['correct'] and 'markers_overhead' in out
 
 
 def test_scaling_row_of_the_free_posture_agrees_with_both_references():

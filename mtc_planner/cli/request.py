@@ -185,6 +185,11 @@ def main(argv=None):
     try:
         if not (math.isfinite(args.timeout) and args.timeout > 0):
             raise _UsageError(f'argument --timeout: must be positive, got {args.timeout}')
+        # mtc-plan's parser leaves them optional for its --urdf-only use; a request needs both.
+        if args.goal is None and args.goal_joints is None:
+            raise _UsageError('the following arguments are required: --goal (or --goal-joints)')
+        if args.duration is None:
+            raise _UsageError('the following arguments are required: --duration')
         base_id = args.request_id or f'mtc-request-{os.getpid()}'
         ids = [base_id] if args.repeat == 1 else [f'{base_id}-{k}'
                                                   for k in range(1, args.repeat + 1)]

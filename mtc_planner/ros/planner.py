@@ -22,7 +22,12 @@ Interface (names relative to the node's namespace, so namespaces and remaps appl
   each goal is taken over from the moving arm at a hand-over time a lead ahead, planned from
   the arm's predicted state there with the default model and duration, and sent stamped to
   start then; goals are coalesced to the newest, and the arm is never reset
-  (:mod:`mtc_planner.ros.goal_stream`).
+  (:mod:`mtc_planner.ros.goal_stream`);
+- with ``markers.enabled``, publishes for the latest successful plan ``plan_markers``
+  (visualization_msgs/MarkerArray, frame ``shoulder``, namespaces ``planned_path`` and
+  ``plan_points``: start, goal and via points; :mod:`mtc_planner.ros.markers`) and
+  ``planned_hand_speed`` (std_msgs/Float64MultiArray, m/s, one value a sample), both
+  reliable, transient local, depth 1, after the answer is out.
 
 Every request, whatever its source, goes into one FIFO queue served by one worker thread, so
 answers come in the order requests arrived, a slow solve delays but never loses the requests
@@ -64,11 +69,13 @@ from rclpy.qos import (
 )
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.task import Future
+from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
 from mtc_planner.core.mtc import DEFAULT_METHOD, METHODS, warmup
 from mtc_planner.core.planner import plan
-from mtc_planner.ros import convert
+from mtc_planner.ros import convert, markers
 from mtc_planner.ros.convert import (
     PlannerDefaults,
     PlanOutcome,
@@ -127,6 +134,8 @@ PARAMETERS = [
     ParamSpec('qos.result_depth', 1000, 'history depth of plan_result (reliable): answers a '
               'slow subscriber may fall behind by without losing one', low=1, high=1_000_000,
               read_only=True),
+    ParamSpec('markers.enabled', True, 'publish plan_markers and planned_hand_speed for '
+              'every successful plan (about 1 ms of the worker\'s time a plan)'),
     *arm_specs('arm', 'planning model'),
 ]
 
@@ -172,6 +181,7 @@ class PlannerConfig:
     service_timeout : float
     goal : GoalConfig
     result_depth : int
+    markers : bool
 
     """
 
@@ -183,6 +193,7 @@ class PlannerConfig:
     service_timeout: float
     goal: 'GoalConfig'
     result_depth: int
+    markers: bool = True
 
     def solver_options(self, model, method):
         """Return the keyword options of :func:`~mtc_planner.core.planner.plan` for a model."""
@@ -224,7 +235,7 @@ def config_from_values(vals):
                         min_jerk_strategy=vals['goal.min_jerk_strategy'],
                         state_timeout=float(vals['goal.state_timeout']),
                         real_time_arm=bool(vals['goal.real_time_arm'])),
-        result_depth=int(vals['qos.result_depth']))
+        result_depth=int(vals['qos.result_depth']), markers=bool(vals['markers.enabled']))
 
 
 class _Job:
@@ -294,6 +305,10 @@ class PlannerNode(Node):
             JointTrajectory, 'torque_profile',
             QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
             qos_overriding_options=overrides)
+        self._marker_pub = self.create_publisher(MarkerArray, 'plan_markers',
+                                                 markers.latched_qos())
+        self._speed_pub = self.create_publisher(Float64MultiArray, 'planned_hand_speed',
+                                                markers.latched_qos())
         self._worker = threading.Thread(target=self._serve, name='planner-worker', daemon=True)
         self._worker.start()
         self.create_subscription(
@@ -470,6 +485,12 @@ class PlannerNode(Node):
                 outcome.t, outcome.q, outcome.qd, outcome.qdd, outcome.z,
                 frame_id=outcome.request_id, stamp=stamp))
         job.finish(outcome, stamp)
+        if outcome.ok and self._config.markers and outcome.t.size >= 2:
+            self._marker_pub.publish(markers.plan_markers(outcome.hand, outcome.t,
+                                                          outcome.via_times, stamp))
+            dt = float(outcome.t[1] - outcome.t[0])
+            self._speed_pub.publish(markers.hand_speed_msg(
+                outcome.t, outcome.hand, f'planned hand speed, m/s, one value every {dt:g} s'))
 
     def _stamp(self):
         sec, nanosec = self.get_clock().now().seconds_nanoseconds()
