@@ -26,6 +26,7 @@
       position_upper: [6.283185307179586, 3.141592653589793]     # rad
     markers:
       rate: 30.0               # Hz of wall time, arm_markers stick figure; 0: no arm_markers, executed_hand_speed
+      fast_figures: false      # as fast as possible: stick figures too (off: the executed path only)
     qos:
       depth: 1000              # messages, history of joint_states, hand_position, clock (read-only)
     autostart: true            # configure and activate at start (read-only)

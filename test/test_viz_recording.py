@@ -89,7 +89,8 @@ def recording(tmp_path_factory):
             'mtc_planner.ros.recorder', output_dir=str(root / 'bags'), bag_name='viz',
             flush_period=0.1, status_period=0.05, discovery_period=0.05), name='recorder')
         run.group.start(module('mtc_planner.ros.planner'), name='planner')
-        run.group.start(module('mtc_planner.ros.arm_sim', real_time=False), name='arm_sim')
+        run.group.start(module('mtc_planner.ros.arm_sim', real_time=False,
+                               **{'markers.fast_figures': True}), name='arm_sim')
         run.group.start(module('mtc_planner.ros.ilc', max_iterations=1,
                                measurement='executed_trajectory'), name='ilc')
         graph = run.graph

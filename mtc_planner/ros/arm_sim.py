@@ -182,6 +182,9 @@ PARAMETERS = [
     ParamSpec('markers.rate', 30.0, 'arm_markers: stick figures a second of wall time, Hz; '
               '0 turns the figure, the executed path and executed_hand_speed off',
               low=0.0, high=1000.0),
+    ParamSpec('markers.fast_figures', False, 'as fast as possible: publish the stick figure '
+              'too (a rollout then lasts milliseconds of wall time; its executed path is '
+              'published either way)'),
     ParamSpec('qos.depth', 1000, 'history depth of joint_states, hand_position and clock '
               '(reliable)', low=1, high=1_000_000, read_only=True),
     ParamSpec('autostart', True, 'configure and activate at start', read_only=True),
@@ -232,6 +235,8 @@ class SimConfig:
     noise_seed : int
     marker_rate : float
         Hz; 0: no markers.
+    fast_figures : bool
+        As fast as possible: stick figures too.
 
     """
 
@@ -249,6 +254,7 @@ class SimConfig:
     noise: NoiseModel = NoiseConfig().resolved(2)
     noise_seed: int = 0
     marker_rate: float = 0.0
+    fast_figures: bool = False
 
     @property
     def dt(self):
@@ -306,7 +312,8 @@ def config_from_values(vals):
                          'position', 'velocity', 'torque_fraction', 'torque_floor',
                          'delay_steps'))).resolved(2, prefix='noise.'),
                      noise_seed=int(vals['noise.seed']),
-                     marker_rate=float(vals['markers.rate']))
+                     marker_rate=float(vals['markers.rate']),
+                     fast_figures=bool(vals['markers.fast_figures']))
 
 
 def robot_description(cfg):
@@ -919,7 +926,10 @@ class ArmSimNode(LifecycleNode):
                 if pair is not None:
                     publish_hand(pair[0])
                     publish_clock(pair[1])
-        if self._marker_pub is not None:
+        # As fast as possible the figures are off unless asked for: with them on, a joint
+        # state in the streamed-setpoint test reached its subscriber up to 30 s late in 4 of
+        # 6 runs (19 of 19 tests passed with them off); the cause is not found yet.
+        if self._marker_pub is not None and (cfg.real_time or cfg.fast_figures):
             # The stick figure draws a sample published on both joint_states and hand_position.
             both = js_at.keys() & aux_at.keys()
             if both:
