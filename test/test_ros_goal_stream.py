@@ -347,12 +347,20 @@ def test_stamped_profiles_hand_over_in_the_simulator_at_their_stamps(goals):
     """
     profiles = goals.node.create_publisher(JointTrajectory, 'torque_profile', RELIABLE)
     goals.graph.spin_until(lambda: profiles.get_subscription_count() > 0, 'the simulator')
-    # The arm rests; this process must have caught up with the stream to know its state.
-    goals.graph.spin_until(lambda: time.time_ns() - goals.published[0] < 20 * MS,
-                           'this process to catch up with joint_states')
+
+    # This process must have caught up with the stream to know the arm's state, and the arm
+    # must rest: a movement played open loop ends with a residual velocity of about 1e-3
+    # rad/s (seen after the late-plan test in a fresh clone), which the joints' viscosity
+    # damps within seconds.
+    def resting():
+        if time.time_ns() - goals.published[0] >= 20 * MS:
+            return False
+        return np.all(np.abs(convert.decode_joint_state(goals.samples[-1]).velocity) < 1e-4)
+
+    goals.graph.spin_until(resting, 'the arm to rest, and this process to catch up with '
+                           'joint_states', timeout=30.0)
     last = convert.decode_joint_state(goals.samples[-1])
     x0 = np.concatenate([last.position, last.velocity, last.effort])
-    assert np.all(np.abs(x0[2:4]) < 1e-4), 'the arm should rest between tests'
     now = goals.arm_time_ns()
     t = np.arange(0, 0.4001, 1e-3)
     z1 = x0[4:] + np.outer(np.sin(np.pi * t / 0.4) ** 2, [0.3, -0.2])
