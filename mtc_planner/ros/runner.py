@@ -34,6 +34,9 @@ EXIT_OK = 0
 #: Exit code when the node cannot start: a parameter out of range, a bad combination of
 #: values, or a lifecycle start-up transition that failed.
 EXIT_BAD_PARAMETERS = 2
+#: A node run as its process's program ends this long after its own stop callback returned,
+#: s, even if the clean-up after it hangs (the budget is 2 s).
+STOP_WATCHDOG_S = 1.5
 
 
 def autostart_lifecycle(node):
@@ -84,7 +87,7 @@ def run_node(name, make_node, argv=None, *, executor=None, start=None, stop=None
         program) the process exits with that code instead of returning.
 
     """
-    code = _run(name, make_node, argv, executor, start, stop)
+    code = _run(name, make_node, argv, executor, start, stop, program=argv is None)
     if argv is None:
         # The process's own program: end it now (see the module docstring).
         sys.stdout.flush()
@@ -106,7 +109,25 @@ def _exit_process(code):
     ctypes.CDLL(None).exit(int(code))
 
 
-def _run(name, make_node, argv, executor, start, stop):
+def _arm_stop_watchdog(seconds=STOP_WATCHDOG_S):
+    """
+    End the process `seconds` from now whatever the stop is doing.
+
+    A node must exit within 2 s of SIGINT or SIGTERM. Its stop takes 0.1 to 0.4 s here, but
+    once in a fresh-clone CI run the simulator was still running 2 s after SIGTERM with no
+    line logged; the watchdog bounds a hang in the ROS and DDS clean-up or the exit (Fast
+    DDS's shared-memory files may then be left, which ``python -m mtc_planner.ros.dds_env``
+    removes).
+    """
+    import os
+    import threading
+
+    timer = threading.Timer(seconds, os._exit, args=(EXIT_OK,))
+    timer.daemon = True
+    timer.start()
+
+
+def _run(name, make_node, argv, executor, start, stop, program=False):
     # A shell starts background jobs with SIGINT ignored, and rclpy keeps it so; a node
     # must still stop on SIGINT.
     if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
@@ -136,6 +157,10 @@ def _run(name, make_node, argv, executor, start, stop):
     finally:
         if node is not None and stop is not None:
             stop(node)
+        if program:
+            # After the node's own stop (the recorder closes its file there): what follows is
+            # ROS and DDS clean-up, and the process's exit.
+            _arm_stop_watchdog()
         spinner.shutdown()
         if node is not None:
             node.destroy_node()
