@@ -47,7 +47,7 @@ __all__ = [
     'joint_trajectory_msg', 'encode_joint_trajectory', 'decode_joint_trajectory',
     'joint_state_msg', 'joint_state_arrays', 'decode_joint_state', 'JointStateSample',
     'JointStateEncoder', 'PointStampedEncoder',
-    'ClockEncoder', 'hand_points', 'stamp_from_seconds', 'seconds_from_stamp',
+    'ClockEncoder', 'stamp_from_seconds', 'seconds_from_stamp',
     'stamps_from_seconds', 'STATUS_NAMES',
 ]
 
@@ -771,13 +771,6 @@ def joint_names(n):
     """
     named = ('shoulder', 'elbow', 'wrist')
     return tuple(named[:n]) + tuple(f'joint{k + 1}' for k in range(len(named), n))
-
-
-def hand_points(hand):
-    """Return hand positions (N, 2) in m as a list of ``geometry_msgs/Point`` (z = 0)."""
-    from geometry_msgs.msg import Point
-
-    return [Point(x=x, y=y) for x, y in np.asarray(hand, dtype=float).reshape(-1, 2).tolist()]
 
 
 def _result_arrays(outcome):
