@@ -157,6 +157,16 @@ class Goals(RosHarness):
     def log(self):
         return self.planner.output()
 
+    def wait_log(self, pattern, timeout=TIMEOUT):
+        """
+        Wait until the planner's output has a line matching `pattern`; return the match.
+
+        The planner logs a goal's line as it publishes the result, but the line reaches the
+        output file through another pipe: a result can be here first (one fresh-clone run).
+        """
+        return self.graph.spin_until(lambda: re.search(pattern, self.log()),
+                                     f'the planner\'s log line {pattern!r}', timeout)
+
 
 @pytest.fixture(scope='module')
 def goals(tmp_path_factory):
@@ -270,7 +280,7 @@ def test_a_double_step_superposed_on_the_minimum_jerk_movement(goals):
         goals.set(goal__min_jerk_strategy='replan')
     assert outcome.ok, outcome.message
     assert 'superposition' in outcome.message
-    assert re.search(f'{second}: hand-over .* min-jerk superpose', goals.log())
+    goals.wait_log(f'{second}: hand-over .* min-jerk superpose')
     hand = final_hand(goals, second)
     assert np.linalg.norm(hand - B) < REACH, f'the hand ends {hand} m, goal {B}'
     stamps, states = movement(goals, [first, second])
@@ -288,7 +298,7 @@ def test_ten_goals_in_a_burst_end_at_the_last(goals):
     assert set(statuses) <= {PlanResult.STATUS_SUCCESS, PlanResult.STATUS_SUPERSEDED}
     superseded = [i for i, a in zip(ids, answers) if a.status == PlanResult.STATUS_SUPERSEDED]
     for goal_id in superseded:
-        assert re.search(f'{goal_id} superseded by goal-', goals.log())
+        goals.wait_log(f'{goal_id} superseded by goal-')
     hand = final_hand(goals, ids[-1])
     assert np.linalg.norm(hand - targets[-1]) < REACH
     planned = [i for i, a in zip(ids, answers) if a.ok]
@@ -308,7 +318,7 @@ def test_an_unreachable_second_goal_leaves_the_movement_running(goals):
     assert answer.status == PlanResult.STATUS_UNREACHABLE and 'unreachable' in answer.message
     hand = final_hand(goals, first)
     assert np.linalg.norm(hand - A) < REACH
-    assert re.search(f'{far} not planned \\(unreachable: .*\\); the arm goes on', goals.log())
+    goals.wait_log(f'{far} not planned \\(unreachable: .*\\); the arm goes on')
 
 
 def test_a_late_plan_is_logged_and_refused_or_played(goals):
@@ -324,12 +334,10 @@ def test_a_late_plan_is_logged_and_refused_or_played(goals):
         goals.set(goal__lead=LEAD)
     assert answer.ok, answer.message
     status = goals.status(late)
-    assert re.search(f'{late}: plan late: ready .* ms before its hand-over', goals.log())
+    goals.wait_log(f'{late}: plan late: ready .* ms before its hand-over')
     if status.status == RolloutStatus.STATUS_REJECTED:
         assert 'already past' in status.message
-        goals.graph.spin_until(
-            lambda: re.search(f'{late}: the simulator refused its torque profile',
-                              goals.log()), 'the planner\'s log of the refusal')
+        goals.wait_log(f'{late}: the simulator refused its torque profile')
         hand = final_hand(goals, first)
         assert np.linalg.norm(hand - B) < REACH
     else:
@@ -349,13 +357,16 @@ def test_stamped_profiles_hand_over_in_the_simulator_at_their_stamps(goals):
     goals.graph.spin_until(lambda: profiles.get_subscription_count() > 0, 'the simulator')
 
     # This process must have caught up with the stream to know the arm's state, and the arm
-    # must rest: a movement played open loop ends with a residual velocity of about 1e-3
-    # rad/s (seen after the late-plan test in a fresh clone), which the joints' viscosity
-    # damps within seconds.
+    # must rest between rollouts (an idle sample has no frame id; its torque is held, so the
+    # profile's first torque is the arm's): a movement played open loop ends with a residual
+    # velocity of about 1e-3 rad/s (seen after the late-plan test in a fresh clone), which
+    # the joints' viscosity damps within seconds, and a sample in a rollout's last steps can
+    # be that slow with the torque still changing (one fresh-clone run).
     def resting():
         if time.time_ns() - goals.published[0] >= 20 * MS:
             return False
-        return np.all(np.abs(convert.decode_joint_state(goals.samples[-1]).velocity) < 1e-4)
+        sample = convert.decode_joint_state(goals.samples[-1])
+        return sample.frame_id == '' and np.all(np.abs(sample.velocity) < 1e-4)
 
     goals.graph.spin_until(resting, 'the arm to rest, and this process to catch up with '
                            'joint_states', timeout=30.0)
@@ -405,5 +416,4 @@ def test_a_goal_without_a_simulator_is_refused_with_a_reason(goals):
     answer = goals.result(goal_id)
     assert answer.status == PlanResult.STATUS_INTERNAL_ERROR
     assert 'no arm to move' in answer.message
-    assert re.search(f'{goal_id}: .*is the simulator running\\? The goal is not planned',
-                     goals.log())
+    goals.wait_log(f'{goal_id}: .*is the simulator running\\? The goal is not planned')

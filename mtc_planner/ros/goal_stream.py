@@ -281,13 +281,14 @@ class GoalStream:
                      f't = {t_h / NS_PER_S:.6f} s, less than goal.transport '
                      f'({cfg.goal.transport * 1e3:g} ms); the simulator refuses a start '
                      f'already past: raise goal.lead (now {cfg.goal.lead * 1e3:g} ms)')
-        node._publish(job, outcome)
         profile = ScheduledProfile(t_h, outcome.t, outcome.z, rid)
         with self._lock:
             # A profile replaces those scheduled from its start on, as in the simulator.
             self._executing = [e for e in self._executing
                                if e.profile.start_ns < t_h][-_KEEP:] + \
                 [_Executing(profile, job.result, outcome.model)]
+        # The arm's profile first (its lead is running), then the log line, then the result:
+        # whoever holds the result can find the line in the log.
         node._profile_pub.publish(convert.encode_joint_trajectory(
             outcome.t, outcome.q, outcome.qd, outcome.qdd, outcome.z, frame_id=rid,
             stamp=outcome.start_stamp))
@@ -299,6 +300,7 @@ class GoalStream:
                  f'{outcome.model}{" " + takeover if takeover else ""}, plan ready '
                  f'{margin * 1e3:.1f} ms before it; sent {outcome.t.size} torque samples '
                  f'({outcome.t[-1]:.3f} s)')
+        node._publish(job, outcome)
 
     def _plan(self, job, cfg):
         """
