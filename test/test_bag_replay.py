@@ -38,16 +38,19 @@ from mtc_planner.ros.bag_io import (
 )
 from rosutil import real_time_priority
 
-# Bounds on the replay's timing error, ns, from measurement. Eight runs under load in a warm
-# checkout kept every interval within 5 ms, but in fresh clones (two of two CI runs of the
-# latency issue, one here) single intervals were off by up to 11.6 ms both ways while the
-# typical error stayed at 1 to 2 ms: scheduling jitter of the two shared cores, not the
-# replay's timing. So the typical interval (median) must be within 3 ms, no interval off by
-# more than 25 ms, and the whole span (the sum, where jitter cancels and a wrong rate or a
-# drift adds up) within 10 ms. A replay at the wrong rate or without waits fails all three.
+# Bounds on the replay's timing, ns, from measurement. Each message's lateness is its receive
+# time minus its recorded time (over the rate), less the median of that over the replay, so a
+# constant offset (start-up, transport) does not count. Eight runs under load in a warm
+# checkout kept every message within 5 ms, but in fresh clones single messages were off by up
+# to 11.6 ms, and once the first message of a replay arrived 14 ms late with the next three
+# catching up (a first write of a new DDS writer), while the typical error stayed at 1 to 2 ms:
+# jitter of the two shared cores, not the replay's timing. So the typical message (median)
+# must be within 3 ms, none off by more than 25 ms, and the drift (the median lateness of the
+# second half less that of the first, where a wrong rate adds up and single late messages do
+# not count) within 10 ms. A replay at a rate 2 % off fails the first, a stall the last.
 MEDIAN_TOLERANCE_NS = 3_000_000
 WORST_TOLERANCE_NS = 25_000_000
-SPAN_TOLERANCE_NS = 10_000_000
+DRIFT_TOLERANCE_NS = 10_000_000
 T0 = 1_800_000_000_000_000_000
 INFINITE = {'sec': 9223372036, 'nsec': 854775807}
 RELIABLE_PROFILE = {'history': 'unknown', 'depth': 0, 'reliability': 'reliable',
@@ -131,33 +134,49 @@ def _results(ros_graph, listener, out):
     return [tuple(item) for item in results['received']], results['clock']
 
 
-def _timing_errors(received, expected, rate=1.0):
-    """Return received interval - recorded interval / rate for each interval, ns."""
-    got = np.diff([stamp for _, _, stamp in received]).astype(float)
-    wanted = np.diff([stamp for _, _, stamp in expected]).astype(float) / rate
-    return got - wanted
+def _lateness(received, expected, rate=1.0):
+    """Return each message's receive time less its recorded time / rate, less the median, ns."""
+    got = np.array([stamp for _, _, stamp in received], dtype=float)
+    wanted = np.array([stamp for _, _, stamp in expected], dtype=float)
+    offset = (got - got[0]) - (wanted - wanted[0]) / rate
+    return offset - np.median(offset)
 
 
 def _check_timing(received, expected, rate=1.0):
-    errors = _timing_errors(received, expected, rate)
-    worst = int(np.argmax(np.abs(errors)))
-    detail = f'; all (ms): {np.round(errors / 1e6, 2).tolist()}'
-    assert np.median(np.abs(errors)) <= MEDIAN_TOLERANCE_NS, (
-        f'the median interval is off by {np.median(np.abs(errors)) / 1e6:.2f} ms' + detail)
-    assert abs(errors[worst]) <= WORST_TOLERANCE_NS, (
-        f'interval {worst} is off by {errors[worst] / 1e6:.2f} ms' + detail)
-    assert abs(errors.sum()) <= SPAN_TOLERANCE_NS, (
-        f'the replayed span is off by {errors.sum() / 1e6:.2f} ms' + detail)
+    late = _lateness(received, expected, rate)
+    worst = int(np.argmax(np.abs(late)))
+    half = late.size // 2
+    drift = np.median(late[half:]) - np.median(late[:half])
+    detail = f'; all (ms): {np.round(late / 1e6, 2).tolist()}'
+    assert np.median(np.abs(late)) <= MEDIAN_TOLERANCE_NS, (
+        f'the median message is off by {np.median(np.abs(late)) / 1e6:.2f} ms' + detail)
+    assert abs(late[worst]) <= WORST_TOLERANCE_NS, (
+        f'message {worst} is off by {late[worst] / 1e6:.2f} ms' + detail)
+    assert abs(drift) <= DRIFT_TOLERANCE_NS, (
+        f'the replay drifts by {drift / 1e6:.2f} ms from its first half to its second' + detail)
 
 
 def test_timing_check_fails_a_replay_at_the_wrong_rate():
-    """The bounds above still catch a replay at the wrong rate or without waits."""
+    """The bounds above still catch a wrong rate, no waits, a late message, a stall."""
     _, expected = make_bag_stamps()
-    for wrong in (1.25, 100.0):
+    for wrong in (1.02, 1.25, 100.0):
         received = [(t, i, T0 + int((stamp - T0) / wrong)) for t, i, stamp in expected]
-        with pytest.raises(AssertionError):
+        with pytest.raises(AssertionError, match='median message'):
             _check_timing(received, expected)
     _check_timing(list(expected), expected)
+    # A stall: every message from the 25th on 12 ms late (each within the worst bound).
+    stalled = [(t, i, stamp + 12_000_000 * (i >= 24)) for t, i, stamp in expected]
+    with pytest.raises(AssertionError, match='drifts'):
+        _check_timing(stalled, expected)
+    # One message 30 ms late.
+    with pytest.raises(AssertionError, match='message 7 is off'):
+        _check_timing([(t, i, stamp + 30_000_000 * (i == 7)) for t, i, stamp in expected],
+                      expected)
+    # A late first write, as in a fresh clone: the first message 14 ms late, three catching up.
+    late_start = np.zeros(len(expected), np.int64)
+    late_start[:4] = np.array([14.1, 7.5, 3.2, 0.0]) * 1e6
+    _check_timing([(t, i, stamp + int(d)) for (t, i, stamp), d in zip(expected, late_start)],
+                  expected)
 
 
 # --delay: the replay starts once it sees the listener's subscriptions; the listener's side of
