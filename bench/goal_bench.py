@@ -123,7 +123,8 @@ def _run_goals(ros, goals, planner, count):
     return latencies, late
 
 
-def goal_latency(quick: bool = False, goals_per_lead: int = None, leads=_LEADS) -> dict:
+def goal_latency(quick: bool = False, goals_per_lead: int = None, leads=_LEADS,
+                 lead: float = None) -> dict:
     """
     Measure the goal-to-motion latency at the default lead and the shortest safe lead.
 
@@ -135,11 +136,14 @@ def goal_latency(quick: bool = False, goals_per_lead: int = None, leads=_LEADS) 
         Overrides the count.
     leads : sequence of float
         Leads to try, s, long to short.
+    lead : float, optional
+        Lead of the latency series, s; default the planner's ``goal.lead`` default.
 
     Returns
     -------
     dict
-        ``default_lead_s``, ``latency`` (p50/p99/min/max ms at the default lead, and the
+        ``default_lead_s`` (the lead of the latency series), ``latency`` (p50/p99/min/max ms
+        at that lead, and the
         count), ``per_lead`` (for each lead: goals, late, latency p50/p99), ``safe_lead_s``
         (None when even the longest had a late goal) and ``goals_per_lead``.
 
@@ -147,7 +151,8 @@ def goal_latency(quick: bool = False, goals_per_lead: int = None, leads=_LEADS) 
     from mtc_planner.ros.planner import PARAMETERS
 
     count = goals_per_lead or (5 if quick else 30)
-    default = next(p.default for p in PARAMETERS if p.name == 'goal.lead')
+    default = lead if lead is not None else next(
+        p.default for p in PARAMETERS if p.name == 'goal.lead')
     out = {'goals_per_lead': count, 'default_lead_s': default, 'per_lead': []}
     with RosSession() as ros:
         ros.start('mtc_planner.ros.arm_sim', real_time=True)
@@ -160,19 +165,21 @@ def goal_latency(quick: bool = False, goals_per_lead: int = None, leads=_LEADS) 
         # The planner serves goals once it has heard the arm: the first may be refused.
         ros.spin_until(lambda: goals.outcome(goals.send(_TARGETS[goals.sent % 2])[0])
                        == 'moved', 'a first goal played')
+        if lead is not None:
+            _set_lead(ros, lead)
         latencies, late = _run_goals(ros, goals, planner, count)
         out['latency'] = _percentiles(latencies) if latencies else {}
         out['late_at_default'] = len(late)
         safe = None
-        for lead in leads:
-            _set_lead(ros, lead)
+        for tried in leads:
+            _set_lead(ros, tried)
             latencies, late = _run_goals(ros, goals, planner, count)
-            out['per_lead'].append({'lead_s': lead, 'goals': count, 'late': len(late),
+            out['per_lead'].append({'lead_s': tried, 'goals': count, 'late': len(late),
                                     **({'latency': _percentiles(latencies)}
                                        if latencies else {})})
             if late:
                 break
-            safe = lead
+            safe = tried
         out['safe_lead_s'] = safe
         out['late_logged'] = len(re.findall('plan late', ros.output(planner)))
     out['latency_minus_lead_p50_ms'] = (out['latency'].get('p50_ms', np.nan)

@@ -189,8 +189,11 @@ def test_scaling_row_of_the_free_posture_agrees_with_both_references():
 @pytest.mark.ros
 def test_goal_stream_bench_measures_latency_and_a_lead():
     from bench.goal_bench import goal_latency
-    out = goal_latency(goals_per_lead=2, leads=(0.2,))
+    # Leads long enough for a loaded machine (at the 60 ms default one goal of two was late in
+    # a fresh-clone run): this checks the bench, not the machine.
+    out = goal_latency(goals_per_lead=2, leads=(0.2,), lead=0.15)
     # The hand-over is the lead after the goal: the latency cannot be shorter.
-    assert out['latency']['count'] == 2 and out['latency']['min_ms'] >= 1e3 * 0.06
+    assert out['default_lead_s'] == 0.15
+    assert out['latency']['count'] == 2 and out['latency']['min_ms'] >= 1e3 * 0.15
     assert out['per_lead'][0]['lead_s'] == 0.2
     assert out['safe_lead_s'] in (None, 0.2)
