@@ -9,8 +9,8 @@ for what is only a shutdown arriving in the middle of a ROS call.
 
 A node run as its process's program (``main()`` without arguments: the console scripts and
 ``python -m``) ends its process as soon as ROS is shut down, through the C library's
-``exit`` and without the interpreter's finalisation. ``rclpy.try_shutdown`` has by then
-destroyed the DDS participant, and the C library's exit runs Fast DDS's own clean-up of its
+``exit`` and without the interpreter's finalisation. The DDS participant is deleted first
+(:func:`_release_dds`), and the C library's exit runs Fast DDS's own clean-up of its
 shared-memory ports; what the interpreter's finalisation added was freeing the compiled
 numba kernels and the imported modules, which took 1 to 4 s on this machine under load
 (measured: a bare rclpy node 0.9 s, the planner with its kernels 2.3 to 5 s), longer than
@@ -90,10 +90,33 @@ def run_node(name, make_node, argv=None, *, executor=None, start=None, stop=None
     code = _run(name, make_node, argv, executor, start, stop, program=argv is None)
     if argv is None:
         # The process's own program: end it now (see the module docstring).
+        _release_dds()
         sys.stdout.flush()
         sys.stderr.flush()
         _exit_process(code)
     return code
+
+
+def _release_dds():
+    """
+    Delete the DDS participant and rclpy's signal thread before the process exits.
+
+    Fast DDS deletes a context's participant with its last node, but a destroyed node's
+    handles can sit in reference cycles (a node and its callbacks) until the garbage
+    collector runs, and without the interpreter's finalisation it never would: the C
+    library's ``exit`` then deleted the participant from a static destructor while rmw's
+    discovery thread was still taking samples from it (seen here: "pure virtual method
+    called", a heap-corruption abort, a hang past the 2 s a node has to stop; about one stop
+    in 50 of the simulator run as fast as possible under load). Collecting the cycles deletes
+    the participant in order, with its threads joined; rclpy's signal thread is joined as
+    ``rclpy.shutdown`` would.
+    """
+    import gc
+
+    from rclpy.signals import uninstall_signal_handlers
+
+    gc.collect()
+    uninstall_signal_handlers()
 
 
 def _exit_process(code):
