@@ -23,7 +23,7 @@ PYTEST_ARGS ?=
 
 .PHONY: setup test test-fast demo bench soak reproduce lint clean-shm clean
 
-setup: $(VENV)/.stamp-pkg
+setup: $(VENV)/.stamp-kernels
 
 $(VENV)/.stamp-deps: requirements.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -44,6 +44,12 @@ $(VENV)/.stamp-msgs: $(VENV)/.stamp-deps $(MSG_SRCS) tools/build_msgs.sh
 $(VENV)/.stamp-pkg: $(VENV)/.stamp-msgs setup.py setup.cfg package.xml
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps \
 		--no-build-isolation -e .
+	touch $@
+
+# numba's on-disk cache of the solvers' kernels (next to the sources), so that the first
+# node start or solve does not compile for minutes; numba itself recompiles what changed.
+$(VENV)/.stamp-kernels: $(VENV)/.stamp-pkg $(wildcard mtc_planner/core/*.py) tools/compile_kernels.py
+	$(BIN)/python tools/compile_kernels.py
 	touch $@
 
 # The venv's scripts (colcon, the console scripts) come first on PATH, as after activation.
