@@ -203,17 +203,20 @@ def latency_section(quick: bool = False) -> dict:
 
     ``sequential`` (:func:`sequential_latency`), ``client`` (``PlannerClient.plan`` and a
     plain rclpy client, :func:`bench.client_latency.client_latency`), ``burst``
-    (:func:`bench.soak.request_run`: 1,000 requests from 4 client processes at once) and
-    ``simulator`` (:func:`simulator_stalls`). A part that fails is reported as an error.
+    (:func:`bench.soak.request_run`: 1,000 requests from 4 client processes at once),
+    ``simulator`` (:func:`simulator_stalls`) and ``netns`` (:func:`bench.netns.netns_latency`:
+    300 requests across network namespaces). A part that fails is reported as an error.
     """
     from bench.client_latency import client_latency
+    from bench.netns import netns_latency
     from bench.soak import request_run
 
     parts = {'sequential': lambda: sequential_latency(quick),
              'client': lambda: client_latency(50 if quick else 1000),
              'burst': lambda: request_run(requests=200 if quick else 1000, clients=4,
                                           warmup=20 if quick else 100),
-             'simulator': lambda: simulator_stalls(quick)}
+             'simulator': lambda: simulator_stalls(quick),
+             'netns': lambda: netns_latency(100 if quick else 300)}
     out = {}
     for name, run in parts.items():
         try:

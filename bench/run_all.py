@@ -84,6 +84,7 @@ def _sections(quick: bool):
     from bench import ros_bench
     from bench.goal_bench import goal_latency
     from bench.latency import latency_section
+    from bench.stop_bench import stop_times
 
     def learning():
         return {'in_process': learning_in_process(quick),
@@ -96,6 +97,7 @@ def _sections(quick: bool):
             ('latency', lambda: latency_section(quick)),
             ('simulator', lambda: ros_bench.simulator_speed(quick)),
             ('goal_stream', lambda: goal_latency(quick)),
+            ('stop', lambda: stop_times(4 if quick else 20)),
             ('learning', learning),
             ('learning_noise', lambda: learning_under_noise(quick))]
 

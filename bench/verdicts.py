@@ -143,6 +143,9 @@ PLAIN_P99_MS, PLAIN_MAX_MS = 25.0, 60.0
 CLIENT_P50_MS, CLIENT_P99_MS = 3.0, 10.0
 BURST_RATE = 500.0
 STALL_S = 0.1
+NETNS_P99_MS, NETNS_MAX_MS = 20.0, 100.0
+#: A node's time to stop, s.
+STOP_BUDGET_S = 2.0
 
 
 def _le(value, bound):
@@ -190,9 +193,14 @@ def _latency_targets(lat) -> list:
                     None if stalls is None else bool(stalls == 0),
                     f"worst run {sim.get('worst_excess_ms', float('nan')):.0f} ms over the "
                     'median', 'stalls'))
-    out.append(_row('across network namespaces: 300 sequential requests p99 <= 20 ms, max '
-                    '<= 100 ms', None, None, 'not measured by make bench (the netns set-up '
-                    'of test/test_reliability_netns.py needs root; see the README)', 'ms'))
+    netns = lat.get('netns', {})
+    trip = netns.get('round_trip', {})
+    why = netns.get('skipped') or netns.get('error') or (
+        f"{trip.get('count')} requests, PlannerClient on another namespace, UDPv4; p50 "
+        f"{trip.get('p50_ms', float('nan')):.2f} ms, {netns.get('failed')} failed")
+    for label, key, bound in (('p99', 'p99_ms', NETNS_P99_MS), ('max', 'max_ms', NETNS_MAX_MS)):
+        out.append(_row(f'across network namespaces: 300 sequential requests, {label} <= '
+                        f'{bound:g} ms', trip.get(key), _le(trip.get(key), bound), why, 'ms'))
     return out
 
 
@@ -267,6 +275,16 @@ def evaluate(res: dict) -> list:
                                                        and lead >= safe),
                         f"goal-to-motion p50 {goals.get('latency', {}).get('p50_ms', 0):.1f} ms "
                         f'at the default lead of {lead * 1e3:g} ms', 'ms'))
+    stop = res.get('stop', {})
+    if stop.get('time'):
+        worst = stop['time'].get('max_ms')
+        bad = stop['over_budget'] + stop['hung'] + len(stop['bad_exit'])
+        out.append(_row(f"a node stops within {STOP_BUDGET_S:g} s of SIGINT/SIGTERM with exit "
+                        f"code 0 ({stop['stops']} stops of the {stop['node']} under "
+                        f"{stop['busy']} busy processes): slowest", worst,
+                        bool(bad == 0 and worst <= STOP_BUDGET_S * 1e3),
+                        f"{stop['hung']} hung, {stop['over_budget']} over the budget, exit codes "
+                        f"{[b['code'] for b in stop['bad_exit']]}", 'ms'))
     learn = res.get('learning', {})
     wall = learn.get('in_process', {}).get('wall', {}).get('median_ms')
     wall = None if wall is None else wall / 1e3

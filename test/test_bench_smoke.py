@@ -150,6 +150,20 @@ def test_verdicts_judge_the_figures():
     assert all(row['met'] is None for row in met[2:])
 
 
+def test_verdicts_of_the_netns_series_and_the_stops():
+    res = {'latency': {'netns': {'round_trip': {'p50_ms': 3.0, 'p99_ms': 30.0, 'max_ms': 50.0,
+                                                'count': 300}, 'failed': 0}},
+           'stop': {'node': 'arm_sim', 'busy': 2, 'stops': 20, 'over_budget': 0, 'hung': 1,
+                    'bad_exit': [], 'time': {'max_ms': 600.0}}}
+    rows = {r['target']: r for r in verdicts.evaluate(res)}
+    netns = [r for t, r in rows.items() if t.startswith('across network namespaces')]
+    assert [r['met'] for r in netns] == [False, True] and netns[0]['measured'] == 30.0
+    stop = next(r for t, r in rows.items() if t.startswith('a node stops'))
+    assert stop['met'] is False and '1 hung' in stop['limit']
+    skipped = verdicts.evaluate({'latency': {'netns': {'skipped': 'not root'}}})
+    assert any(r['met'] is None and 'not root' in r['limit'] for r in skipped)
+
+
 def test_render_between_the_markers():
     res = {**_results(0.9, 50.0), 'date': 'today', 'machine': {'cpu': 'cpu'}, 'versions': {}}
     res['targets'] = verdicts.evaluate(res)

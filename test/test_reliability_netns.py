@@ -24,86 +24,27 @@ import importlib.util
 import json
 import os
 from pathlib import Path
-import shutil
 import subprocess
 import sys
 import time
 
 import pytest
 
-from mtc_planner.ros.dds_env import local_ros_env
+from bench.netns import Network, netns_env, unavailable
 from rosutil import ProcessGroup
 
 pytestmark = [pytest.mark.ros, pytest.mark.netns, pytest.mark.slow]
 
-SUBNET = '10.213.0'
 STARTUP = 300.0
-HOSTS = ('planner', 'sim', 'ilc', 'client')
 MOVE = ['--model', 'min-jerk', '--start', '-0.175', '0.3', '--goal', '0.075', '0.3',
         '--duration', '0.6']
 
 
-def _ip(*args):
-    return subprocess.run(['ip', *args], capture_output=True, text=True, timeout=30)
-
-
-class Network:
-    """Namespaces of the test: one per host and a hub with a bridge."""
-
-    def __init__(self):
-        tag = f'{os.getpid() % 100000}'
-        self.hub = f'mtc{tag}hub'
-        self.names = {host: f'mtc{tag}{host}' for host in HOSTS}
-        self.links = {host: f'v{tag}{k}' for k, host in enumerate(HOSTS)}
-        self.addresses = {host: f'{SUBNET}.{k + 1}' for k, host in enumerate(HOSTS)}
-        self.created = []
-
-    def _run(self, *args):
-        result = _ip(*args)
-        if result.returncode != 0:
-            raise OSError(f'ip {" ".join(args)}: {result.stderr.strip()}')
-
-    def create(self):
-        for name in (self.hub, *self.names.values()):
-            self._run('netns', 'add', name)
-            self.created.append(name)
-        self._run('-n', self.hub, 'link', 'add', 'br0', 'type', 'bridge')
-        self._run('-n', self.hub, 'link', 'set', 'br0', 'up')
-        for host, ns in self.names.items():
-            link = self.links[host]
-            self._run('link', 'add', link, 'netns', ns, 'type', 'veth', 'peer', 'name',
-                      link + 'b', 'netns', self.hub)
-            self._run('-n', self.hub, 'link', 'set', link + 'b', 'master', 'br0', 'up')
-            self._run('-n', ns, 'addr', 'add', f'{self.addresses[host]}/24', 'dev', link)
-            self._run('-n', ns, 'link', 'set', 'lo', 'up')
-            self._run('-n', ns, 'link', 'set', link, 'up', 'multicast', 'on')
-            # DDS discovery is multicast: route it to the link, the namespace's only one.
-            self._run('-n', ns, 'route', 'add', '224.0.0.0/4', 'dev', link)
-
-    def cut(self, host):
-        """Take the host's link down (its cable pulled)."""
-        self._run('-n', self.names[host], 'link', 'set', self.links[host], 'down')
-
-    def mend(self, host):
-        """Bring the host's link back up, with its multicast route (gone with the link)."""
-        self._run('-n', self.names[host], 'link', 'set', self.links[host], 'up')
-        _ip('-n', self.names[host], 'route', 'replace', '224.0.0.0/4', 'dev', self.links[host])
-
-    def delete(self):
-        for name in reversed(self.created):
-            _ip('netns', 'delete', name)
-        self.created = []
-
-    def argv(self, host, argv):
-        return ['ip', 'netns', 'exec', self.names[host], *argv]
-
-
 @pytest.fixture(scope='module')
 def network(request):
-    if shutil.which('ip') is None:
-        pytest.skip('no ip command (iproute2) to make network namespaces')
-    if os.geteuid() != 0:
-        pytest.skip('network namespaces need root (CAP_SYS_ADMIN)')
+    reason = unavailable()
+    if reason:
+        pytest.skip(reason)
     net = Network()
     request.addfinalizer(net.delete)
     try:
@@ -118,9 +59,7 @@ class Hosts:
 
     def __init__(self, network, root):
         self.network = network
-        env = dict(local_ros_env(), ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET',
-                   FASTDDS_BUILTIN_TRANSPORTS='UDPv4')
-        self.group = ProcessGroup(root, env)
+        self.group = ProcessGroup(root, netns_env())
         self.env = self.group.env
         self.planner = self._start('planner', 'mtc_planner.ros.planner')
         # As fast as possible: a learning run takes a fraction of a second.
@@ -291,3 +230,12 @@ def test_learning_run_across_the_link(hosts):
     state, iteration, error, *message = run.stdout.split()
     assert int(state) == 1, run.stdout + hosts.ilc.describe()  # IlcIteration.STATE_CONVERGED
     assert float(error) < 1e-4 and int(iteration) >= 1, run.stdout
+
+
+def test_the_benchmark_series_across_namespaces_runs(network):
+    """``make bench``'s netns series, short: a planner and a client on hosts of their own."""
+    from bench.netns import netns_latency
+    out = netns_latency(count=5, warmup=1, timeout=STARTUP)
+    assert out['failed'] == 0 and out['round_trip']['count'] == 5, out
+    # A round trip over the veth link cannot beat the solve (about 1 ms) nor take seconds.
+    assert 0.5 < out['round_trip']['p50_ms'] < 2000, out
