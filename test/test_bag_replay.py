@@ -182,10 +182,15 @@ def test_timing_check_fails_a_replay_at_the_wrong_rate():
 # --delay: the replay starts once it sees the listener's subscriptions; the listener's side of
 # that discovery can lag on a loaded machine, and messages sent before it completes arrive in a
 # late burst, so the first message waits a second more.
-def _replay(ros_processes, bag, *options):
+def _replay(ros_processes, bag, *options, sigint_ignored=False):
+    def prepare():
+        real_time_priority()
+        if sigint_ignored:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+
     return ros_processes.start([sys.executable, '-m', 'mtc_planner.cli.replay', str(bag),
                                 '--wait-for-subscribers', '--delay', '1.0', *options],
-                               name='replay', preexec_fn=real_time_priority)
+                               name='replay', preexec_fn=prepare)
 
 
 @pytest.mark.ros
@@ -204,14 +209,18 @@ def test_replay_delivers_every_message_in_order_with_original_timing(
     assert T0 <= clock[0] and clock[-1] <= expected[-1][2]
 
 
+# 'ignored': started as a shell without job control starts a background job, with SIGINT
+# ignored; a SIGINT in the middle of a publish once ended it with exit 1 (a fresh-clone run).
 @pytest.mark.ros
-def test_rate_topics_offset_and_loop(ros_processes, ros_graph, tmp_path):
+@pytest.mark.parametrize('sigint', ['default', 'ignored'])
+def test_rate_topics_offset_and_loop(ros_processes, ros_graph, tmp_path, sigint):
     bag, expected = make_bag(tmp_path)
     offset = 0.4
     kept = [e for e in expected if e[0] == '/replay_a' and e[2] >= T0 + offset * 1e9]
     listener, out = _listen(ros_processes, ros_graph, tmp_path, 2 * len(kept))
     replay = _replay(ros_processes, bag, '--rate', '2', '--topics', 'replay_a',
-                     '--start-offset', str(offset), '--loop')
+                     '--start-offset', str(offset), '--loop',
+                     sigint_ignored=sigint == 'ignored')
     received, clock = _results(ros_graph, listener, out)
     assert replay.stop(signal.SIGINT) == 0, replay.describe()
     first, second = received[:len(kept)], received[len(kept):]

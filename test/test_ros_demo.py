@@ -61,11 +61,20 @@ def test_demo_runs_and_cleans_up(tmp_path, ros_env):
     assert _stale_new_shm(before) == []
 
 
-def test_ctrl_c_stops_every_child(tmp_path, ros_env):
+def _ignore_sigint():
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+# 'ignored': started as a shell without job control starts a background job, with SIGINT
+# ignored (one fresh-clone run so: the demo went on through its scenarios); kill -INT must
+# still stop it.
+@pytest.mark.parametrize('sigint', ['default', 'ignored'])
+def test_ctrl_c_stops_every_child(tmp_path, ros_env, sigint):
     before = dds_env.fastdds_shm_files()
     proc = subprocess.Popen([sys.executable, '-m', 'mtc_planner.cli.demo', '--out',
                              str(tmp_path)], env=ros_env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_ignore_sigint if sigint == 'ignored' else None)
     try:
         # Interrupt while the children are starting up: the hardest moment to clean up.
         assert 'starting the nodes' in proc.stdout.readline()

@@ -954,6 +954,10 @@ def main(argv=None):
     while out_dir.exists():
         out_dir = out_dir.with_name(f'demo-{stamp}_{suffix}')
         suffix += 1
+    # Ctrl-C stops the demo and its children even when a shell started it with SIGINT
+    # ignored (a background job).
+    from mtc_planner.ros.runner import stop_on_sigint
+    stop_on_sigint()
     previous_term = signal.signal(signal.SIGTERM, _on_sigterm)
     demo = Demo(out_dir, args.timeout, MOVEMENTS[args.movement])
     demo.noise = (args.sensor_noise, args.motor_noise)

@@ -24,6 +24,7 @@ import time
 import rclpy
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 import yaml
@@ -31,6 +32,7 @@ import yaml
 from mtc_planner.bag.reader import bag_info, iter_messages
 from mtc_planner.ros.bag_io import message_class, offer_qos
 from mtc_planner.ros.dds_env import use_project_profile
+from mtc_planner.ros.runner import stop_on_sigint
 
 __all__ = ['main', 'replay_schedule']
 
@@ -220,6 +222,7 @@ def main(argv=None):
         return 1
 
     use_project_profile()
+    stop_on_sigint()
     rclpy.init(args=['mtc-replay', *ros_args])
     node = rclpy.create_node('replay')
     try:
@@ -237,6 +240,10 @@ def main(argv=None):
         replayer.wait_for_acknowledgements(_ACK_TIMEOUT)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except _rclpy.RCLError:
+        # A signal shut the context down in the middle of a publish: a clean stop too.
+        if rclpy.ok():
+            raise
     except TimeoutError as error:
         print(f'mtc-replay: {error}', file=sys.stderr)
         return 1

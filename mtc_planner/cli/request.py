@@ -36,6 +36,7 @@ from mtc_planner.cli.plan import build_parser as plan_parser, start_error
 from mtc_planner.client import PlannerClient, PlannerTimeout, PlannerUnavailable
 from mtc_planner.ros import convert
 from mtc_planner.ros.dds_env import use_project_profile
+from mtc_planner.ros.runner import stop_on_sigint
 
 __all__ = ['main', 'build_parser', 'request_from_args', 'outcome_to_json']
 
@@ -199,6 +200,7 @@ def main(argv=None):
         return EXIT_USAGE
     context = Context()
     use_project_profile()
+    stop_on_sigint()
     rclpy.init(args=['mtc-request', *argv], context=context,
                signal_handler_options=SignalHandlerOptions.NO)
     node = client = None

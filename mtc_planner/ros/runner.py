@@ -27,7 +27,7 @@ from rclpy.lifecycle import TransitionCallbackReturn
 
 from mtc_planner.ros.dds_env import use_project_profile
 
-__all__ = ['EXIT_OK', 'EXIT_BAD_PARAMETERS', 'run_node', 'autostart_lifecycle']
+__all__ = ['EXIT_OK', 'EXIT_BAD_PARAMETERS', 'run_node', 'autostart_lifecycle', 'stop_on_sigint']
 
 #: Exit code of a clean stop (SIGINT, SIGTERM, or the context shut down).
 EXIT_OK = 0
@@ -37,6 +37,18 @@ EXIT_BAD_PARAMETERS = 2
 #: A node run as its process's program ends this long after its own stop callback returned,
 #: s, even if the clean-up after it hangs (the budget is 2 s).
 STOP_WATCHDOG_S = 1.5
+
+
+def stop_on_sigint():
+    """
+    Make SIGINT raise KeyboardInterrupt even where the process started with it ignored.
+
+    A shell without job control starts background jobs with SIGINT ignored, and Python and
+    rclpy keep it so; a node or a tool of this package must still stop on SIGINT (``kill
+    -INT``, a launcher's stop). Call it before ``rclpy.init``.
+    """
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def autostart_lifecycle(node):
@@ -151,10 +163,7 @@ def _arm_stop_watchdog(seconds=STOP_WATCHDOG_S):
 
 
 def _run(name, make_node, argv, executor, start, stop, program=False):
-    # A shell starts background jobs with SIGINT ignored, and rclpy keeps it so; a node
-    # must still stop on SIGINT.
-    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
+    stop_on_sigint()
     use_project_profile()
     rclpy.init(args=argv)
     node = None
