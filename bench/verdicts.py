@@ -307,4 +307,38 @@ def evaluate(res: dict) -> list:
                         None if wall is None else bool(ros.get('converged')
                                                        and wall <= LEARN_WALL_S),
                         limit, 's'))
+    out += _learning_noise_targets(res.get('learning_noise', {}))
+    return out
+
+
+def _learning_noise_targets(noise) -> list:
+    """Issue 16: learning on a noisy arm (worst movement of each sigma) and via points."""
+    from bench.learning import (NOISE_ROLLOUTS, NOISE_TARGETS_MM, VIA_ROLLOUTS,
+                                VIA_TARGETS_MM, VIA_TIME_MS)
+
+    out = []
+    for sigma, (end_tol, path_tol) in NOISE_TARGETS_MM.items():
+        cases = noise.get('cases', {}).get(f'sigma={sigma:g}', {})
+        if not cases:
+            continue
+        worst = max(cases, key=lambda name: cases[name]['path_mm'] / path_tol)
+        case = cases[worst]
+        ok = bool(all(c['terminal_mm'] <= end_tol and c['path_mm'] <= path_tol
+                      and c['rollouts'] <= NOISE_ROLLOUTS for c in cases.values()))
+        out.append(_row(f'learning with sensor noise sigma = {sigma:g}: every free movement '
+                        f'ends within {end_tol:g} mm and follows the optimum within '
+                        f'{path_tol:g} mm in <= {NOISE_ROLLOUTS} rollouts (worst path)',
+                        case['path_mm'], ok,
+                        f"{worst}: end {case['terminal_mm']:.2f} mm, path "
+                        f"{case['path_mm']:.2f} mm, {case['rollouts']} rollouts (medians of "
+                        f"{noise.get('seeds')} seeds)", 'mm'))
+    via = noise.get('via', {}).get('noise-free')
+    if via:
+        ok = bool(via['path_mm'] <= VIA_TARGETS_MM[0.0] and via['rollouts'] <= VIA_ROLLOUTS
+                  and via['via_time_error_ms'] <= VIA_TIME_MS)
+        out.append(_row(f'via-point learning (noise-free): path within {VIA_TARGETS_MM[0.0]:g} '
+                        f'mm, passage time within {VIA_TIME_MS:g} ms, <= {VIA_ROLLOUTS} '
+                        'rollouts', via['path_mm'], ok,
+                        f"{via['rollouts']} rollouts, passage time off by "
+                        f"{via['via_time_error_ms']:.2f} ms", 'mm'))
     return out

@@ -164,6 +164,18 @@ def test_verdicts_of_the_netns_series_and_the_stops():
     assert any(r['met'] is None and 'not root' in r['limit'] for r in skipped)
 
 
+def test_verdicts_of_learning_under_noise():
+    case = {'terminal_mm': 0.1, 'path_mm': 0.3, 'rollouts': 295}
+    res = {'learning_noise': {'seeds': 5, 'cases': {
+        'sigma=0.0001': {'fig3b': case, 'fig4': dict(case, path_mm=0.45)},
+        'sigma=0.001': {'fig3b': dict(case, terminal_mm=3.1, path_mm=4.5)}},
+        'via': {'noise-free': {'path_mm': 0.013, 'rollouts': 36, 'via_time_error_ms': 0.03}}}}
+    rows = [r for r in verdicts.evaluate(res) if 'sensor noise' in r['target']
+            or 'via-point learning' in r['target']]
+    assert [r['met'] for r in rows] == [True, False, True]
+    assert rows[0]['measured'] == 0.45 and 'fig3b: end 3.10 mm' in rows[1]['limit']
+
+
 def test_render_between_the_markers():
     res = {**_results(0.9, 50.0), 'date': 'today', 'machine': {'cpu': 'cpu'}, 'versions': {}}
     res['targets'] = verdicts.evaluate(res)
