@@ -25,7 +25,8 @@
     qos:
       result_depth: 1000       # messages, history of plan_result (read-only)
     markers:
-      enabled: true            # publish plan_markers and planned_hand_speed for each successful plan
+      enabled: true            # publish plan_markers and planned_hand_speed of the latest plan
+      rate: 10.0               # Hz, most such publications a second (read-only)
     arm:                       # planning model: Uno, Kawato & Suzuki (1989) Table 1, shoulder then elbow
       mass: [0.9, 1.1]         # kg
       length: [0.25, 0.35]     # m

@@ -27,7 +27,9 @@ Interface (names relative to the node's namespace, so namespaces and remaps appl
   (visualization_msgs/MarkerArray, frame ``shoulder``, namespaces ``planned_path`` and
   ``plan_points``: start, goal and via points; :mod:`mtc_planner.ros.markers`) and
   ``planned_hand_speed`` (std_msgs/Float64MultiArray, m/s, one value a sample), both
-  reliable, transient local, depth 1, after the answer is out.
+  reliable, transient local, depth 1, from a timer at ``markers.rate`` at most: a viewer
+  needs the latest plan, and building and serialising the markers of every answer took
+  1.4 to 1.6 ms of the worker's time (sequential requests: p50 6.1 -> 8.4 ms with them).
 
 Every request, whatever its source, goes into one FIFO queue served by one worker thread, so
 answers come in the order requests arrived, a slow solve delays but never loses the requests
@@ -135,7 +137,10 @@ PARAMETERS = [
               'slow subscriber may fall behind by without losing one', low=1, high=1_000_000,
               read_only=True),
     ParamSpec('markers.enabled', True, 'publish plan_markers and planned_hand_speed for '
-              'every successful plan (about 1 ms of the worker\'s time a plan)'),
+              'the latest successful plan'),
+    ParamSpec('markers.rate', 10.0, 'most publications of plan_markers and '
+              'planned_hand_speed per second, Hz (each the latest plan; a plan is shown at '
+              'most 1 / rate after its answer)', low=0.1, high=1000.0, read_only=True),
     *arm_specs('arm', 'planning model'),
 ]
 
@@ -182,6 +187,8 @@ class PlannerConfig:
     goal : GoalConfig
     result_depth : int
     markers : bool
+    markers_rate : float
+        Hz.
 
     """
 
@@ -194,6 +201,7 @@ class PlannerConfig:
     goal: 'GoalConfig'
     result_depth: int
     markers: bool = True
+    markers_rate: float = 10.0
 
     def solver_options(self, model, method):
         """Return the keyword options of :func:`~mtc_planner.core.planner.plan` for a model."""
@@ -235,7 +243,8 @@ def config_from_values(vals):
                         min_jerk_strategy=vals['goal.min_jerk_strategy'],
                         state_timeout=float(vals['goal.state_timeout']),
                         real_time_arm=bool(vals['goal.real_time_arm'])),
-        result_depth=int(vals['qos.result_depth']), markers=bool(vals['markers.enabled']))
+        result_depth=int(vals['qos.result_depth']), markers=bool(vals['markers.enabled']),
+        markers_rate=float(vals['markers.rate']))
 
 
 class _Job:
@@ -309,6 +318,9 @@ class PlannerNode(Node):
                                                  markers.latched_qos())
         self._speed_pub = self.create_publisher(Float64MultiArray, 'planned_hand_speed',
                                                 markers.latched_qos())
+        self._shown_lock = threading.Lock()
+        self._to_show = None   # (hand, t, via_times, stamp) of the latest plan not yet shown
+        self.create_timer(1.0 / self._config.markers_rate, self._show_latest_plan)
         self._worker = threading.Thread(target=self._serve, name='planner-worker', daemon=True)
         self._worker.start()
         self.create_subscription(
@@ -486,11 +498,20 @@ class PlannerNode(Node):
                 frame_id=outcome.request_id, stamp=stamp))
         job.finish(outcome, stamp)
         if outcome.ok and self._config.markers and outcome.t.size >= 2:
-            self._marker_pub.publish(markers.plan_markers(outcome.hand, outcome.t,
-                                                          outcome.via_times, stamp))
-            dt = float(outcome.t[1] - outcome.t[0])
-            self._speed_pub.publish(markers.hand_speed_msg(
-                outcome.t, outcome.hand, f'planned hand speed, m/s, one value every {dt:g} s'))
+            with self._shown_lock:
+                self._to_show = (outcome.hand, outcome.t, outcome.via_times, stamp)
+
+    def _show_latest_plan(self):
+        """Publish the markers and hand speed of the latest plan, if not yet shown."""
+        with self._shown_lock:
+            plan, self._to_show = self._to_show, None
+        if plan is None:
+            return
+        hand, t, via_times, stamp = plan
+        self._marker_pub.publish(markers.plan_markers(hand, t, via_times, stamp))
+        dt = float(t[1] - t[0])
+        self._speed_pub.publish(markers.hand_speed_msg(
+            t, hand, f'planned hand speed, m/s, one value every {dt:g} s'))
 
     def _stamp(self):
         sec, nanosec = self.get_clock().now().seconds_nanoseconds()
