@@ -44,8 +44,9 @@ def stop_on_sigint():
     Make SIGINT raise KeyboardInterrupt even where the process started with it ignored.
 
     A shell without job control starts background jobs with SIGINT ignored, and Python and
-    rclpy keep it so; a node or a tool of this package must still stop on SIGINT (``kill
-    -INT``, a launcher's stop). Call it before ``rclpy.init``.
+    rclpy keep it so; a tool of this package (``mtc-demo``, ``mtc-replay``, ``mtc-request``)
+    must still stop on SIGINT (``kill -INT``, a launcher's stop). Call it before
+    ``rclpy.init``. Nodes stop on SIGINT without KeyboardInterrupt (:func:`run_node`).
     """
     if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
         signal.signal(signal.SIGINT, signal.default_int_handler)
@@ -162,8 +163,18 @@ def _arm_stop_watchdog(seconds=STOP_WATCHDOG_S):
     timer.start()
 
 
+def _stop_between_callbacks(signum, frame):
+    """SIGINT's Python handler in a node: nothing; rclpy's own handler stops the node."""
+
+
 def _run(name, make_node, argv, executor, start, stop, program=False):
-    stop_on_sigint()
+    # SIGINT stops a node as SIGTERM does: rclpy's handler shuts the context down and the
+    # executor stops between callbacks. Python's default handler raised KeyboardInterrupt
+    # wherever the main thread was, also in the middle of a callback or of the stop callback
+    # that finishes the recorder's file (most likely what cut a chunk short in a recording of
+    # one fresh-clone run). Set before rclpy.init, which chains to it; it
+    # also covers a process started with SIGINT ignored.
+    signal.signal(signal.SIGINT, _stop_between_callbacks)
     use_project_profile()
     rclpy.init(args=argv)
     node = None
