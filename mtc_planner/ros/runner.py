@@ -17,6 +17,7 @@ numba kernels and the imported modules, which took 1 to 4 s on this machine unde
 the 2 s a node has to stop.
 """
 
+import ctypes
 import signal
 import sys
 
@@ -34,9 +35,9 @@ EXIT_OK = 0
 #: Exit code when the node cannot start: a parameter out of range, a bad combination of
 #: values, or a lifecycle start-up transition that failed.
 EXIT_BAD_PARAMETERS = 2
-#: A node run as its process's program ends this long after its own stop callback returned,
-#: s, even if the clean-up after it hangs (the budget is 2 s).
-STOP_WATCHDOG_S = 1.5
+#: A node run as its process's program ends this long after its executor stopped, s, even if
+#: its stop or the clean-up after it hangs (the budget is 2 s from the signal).
+STOP_WATCHDOG_S = 1.6
 
 
 def stop_on_sigint():
@@ -140,31 +141,61 @@ def _exit_process(code):
     loaded native libraries: Fast DDS's shared-memory ports and their mutexes are removed
     there (``os._exit`` would leave them in /dev/shm).
     """
-    import ctypes
-
     ctypes.CDLL(None).exit(int(code))
+
+
+class _SigEvent(ctypes.Structure):
+    """glibc's ``struct sigevent`` (64 bytes on Linux), for a SIGEV_THREAD timer."""
+
+    _fields_ = [('sigev_value', ctypes.c_void_p),
+                ('sigev_signo', ctypes.c_int),
+                ('sigev_notify', ctypes.c_int),
+                ('sigev_notify_function', ctypes.c_void_p),
+                ('sigev_notify_attributes', ctypes.c_void_p),
+                ('_pad', ctypes.c_byte * 32)]
+
+
+class _TimeSpec(ctypes.Structure):
+    _fields_ = [('tv_sec', ctypes.c_long), ('tv_nsec', ctypes.c_long)]
+
+
+class _ITimerSpec(ctypes.Structure):
+    _fields_ = [('it_interval', _TimeSpec), ('it_value', _TimeSpec)]
+
+
+_SIGEV_THREAD = 2
+_CLOCK_MONOTONIC = 1
 
 
 def _arm_stop_watchdog(seconds=STOP_WATCHDOG_S):
     """
-    End the process `seconds` from now whatever the stop is doing.
+    End the process with exit code 0 `seconds` from now, whatever the stop is doing.
 
-    A node must exit within 2 s of SIGINT or SIGTERM. Its stop takes 0.1 to 0.4 s here, but
-    once in a fresh-clone CI run the simulator was still running 2 s after SIGTERM with no
-    line logged; the watchdog bounds a hang in the ROS and DDS clean-up or the exit (Fast
-    DDS's shared-memory files may then be left, which ``python -m mtc_planner.ros.dds_env``
-    removes).
+    A node must exit within 2 s of SIGINT or SIGTERM; its stop takes 0.1 to 0.6 s here. The
+    watchdog bounds a hang in the node's stop, the ROS and DDS clean-up or the exit. It is a
+    POSIX timer whose expiry runs the C library's ``_exit(0)`` on a thread of the C
+    library's own, so it fires even while the main thread holds the GIL inside a ROS call (a
+    Python timer thread, the first watchdog, could not: a simulator stopped in a fresh-clone
+    run still ran 2 s after SIGTERM). Fast DDS's shared-memory files may then be left, which
+    ``python -m mtc_planner.ros.dds_env`` removes. Returns False where no such timer can be
+    made (the stop is then unguarded).
     """
-    import os
-    import threading
-
-    timer = threading.Timer(seconds, os._exit, args=(EXIT_OK,))
-    timer.daemon = True
-    timer.start()
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        event = _SigEvent(sigev_value=None, sigev_notify=_SIGEV_THREAD,
+                          sigev_notify_function=ctypes.cast(libc._exit, ctypes.c_void_p).value)
+        timer = ctypes.c_void_p()
+        if libc.timer_create(_CLOCK_MONOTONIC, ctypes.byref(event), ctypes.byref(timer)):
+            return False
+        whole = int(seconds)
+        spec = _ITimerSpec(it_value=_TimeSpec(whole, int((seconds - whole) * 1e9)))
+        return libc.timer_settime(timer, 0, ctypes.byref(spec), None) == 0
+    except (AttributeError, OSError):
+        return False
 
 
 def _stop_between_callbacks(signum, frame):
-    """SIGINT's Python handler in a node: nothing; rclpy's own handler stops the node."""
+    """Do nothing: in a node, rclpy's own SIGINT handler stops it (see :func:`_run`)."""
 
 
 def _run(name, make_node, argv, executor, start, stop, program=False):
@@ -198,12 +229,12 @@ def _run(name, make_node, argv, executor, start, stop, program=False):
         if rclpy.ok():
             raise
     finally:
+        if program:
+            # From here on the process is stopping: the node's own stop (the recorder
+            # finishes its file, threads are joined), ROS and DDS clean-up, the exit.
+            _arm_stop_watchdog()
         if node is not None and stop is not None:
             stop(node)
-        if program:
-            # After the node's own stop (the recorder closes its file there): what follows is
-            # ROS and DDS clean-up, and the process's exit.
-            _arm_stop_watchdog()
         spinner.shutdown()
         if node is not None:
             node.destroy_node()
