@@ -696,6 +696,8 @@ def learn_noisy(demo):
 DOUBLE_STEP = ((-0.1, 0.32), (0.1, 0.42), 0.1)
 #: The planner's goal.lead in the double step, s.
 DOUBLE_STEP_LEAD = 0.15
+#: Tries of a double step whose profile the simulator refused (a plan late on a loaded machine).
+DOUBLE_STEP_ATTEMPTS = 3
 
 
 class _GoalStream:
@@ -756,14 +758,32 @@ class _GoalStream:
         return result
 
     def record(self, goal_id):
-        """Return the rollout's status and its executed (t from its start, states) record."""
+        """
+        Return the rollout's status and its executed (t from its start, states) record.
+
+        A profile the simulator refused (its hand-over already past: a plan late on a loaded
+        machine) has no record: :class:`_Refused` is raised with the simulator's reason.
+        """
+        from mtc_planner_msgs.msg import RolloutStatus
+
         from mtc_planner.ros import convert
 
-        self.demo.spin_until(lambda: goal_id in self.got['status'] and
-                             goal_id in self.got['executed'], f'the end of {goal_id}')
+        def ended():
+            status = self.got['status'].get(goal_id)
+            return status is not None and (status.status == RolloutStatus.STATUS_REJECTED
+                                           or goal_id in self.got['executed'])
+
+        self.demo.spin_until(ended, f'the end of {goal_id}')
+        status = self.got['status'][goal_id]
+        if status.status == RolloutStatus.STATUS_REJECTED:
+            raise _Refused(f'{goal_id}: {status.message}')
         executed = convert.decode_joint_trajectory(self.got['executed'][goal_id])
         start = executed.stamp[0] * 10**9 + executed.stamp[1]
-        return self.got['status'][goal_id], start, executed
+        return status, start, executed
+
+
+class _Refused(Exception):
+    """The simulator refused a goal's profile (its hand-over had passed)."""
 
 
 def _set_planner(demo, **parameters):
@@ -801,11 +821,8 @@ def double_step(demo):
     # Both models start from the simulator's initial posture: the arm is brought back there
     # by a goal, not a reset.
     home = Arm().forward_kinematics(np.array([0.5, 1.7]))
-    for k, (model, style) in enumerate((('min-torque-change', 'k-'), ('min-jerk', 'b--'))):
-        # The demo shares two cores with its four nodes and the recorder: a lead of 150 ms
-        # (the goal-stream tests' margin) instead of the planner's 60 ms default keeps a plan
-        # from missing its hand-over when the machine is loaded (seen in one run of three).
-        _set_planner(demo, model=model, **{'goal.lead': DOUBLE_STEP_LEAD})
+
+    def one_double_step(k):
         if k:
             back = stream.send(home)
             stream.planned(back)
@@ -818,8 +835,27 @@ def double_step(demo):
         jumped_ns = stream.arm_time_ns()
         second = stream.send(second_goal)
         stream.planned(second)
-        status1, t1, rec1 = stream.record(first)
-        status2, t2, rec2 = stream.record(second)
+        return second, start_ns, jumped_ns, stream.record(first), stream.record(second)
+
+    for k, (model, style) in enumerate((('min-torque-change', 'k-'), ('min-jerk', 'b--'))):
+        # The demo shares two cores with its four nodes and the recorder: a lead of 150 ms
+        # (the goal-stream tests' margin) instead of the planner's 60 ms default keeps a plan
+        # from missing its hand-over when the machine is loaded (seen in one run of three).
+        # A plan late all the same is refused by the simulator, and the arm goes on: the
+        # double step is then tried again, from the start posture (once in a fresh-clone run
+        # a profile reached the simulator 76 ms after its plan was ready).
+        _set_planner(demo, model=model, **{'goal.lead': DOUBLE_STEP_LEAD})
+        for attempt in range(DOUBLE_STEP_ATTEMPTS):
+            try:
+                second, start_ns, jumped_ns, (status1, t1, rec1), (status2, t2, rec2) = \
+                    one_double_step(k or attempt)
+                break
+            except _Refused as refused:
+                if attempt + 1 == DOUBLE_STEP_ATTEMPTS:
+                    raise DemoError(f'the simulator refused {refused} ({DOUBLE_STEP_ATTEMPTS} '
+                                    'attempts)') from None
+                print(f'mtc-demo: double step ({model}): the simulator refused {refused}; '
+                      'trying again', flush=True)
         if status2.status != RolloutStatus.STATUS_DONE:
             raise DemoError(f'{second} did not finish: {status2.message}')
         t = np.concatenate([(t1 - start_ns) / 1e9 + rec1.t, (t2 - start_ns) / 1e9 + rec2.t])
