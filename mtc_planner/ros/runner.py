@@ -25,6 +25,7 @@ import rclpy
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import TransitionCallbackReturn
+from rclpy.signals import SignalHandlerOptions
 
 from mtc_planner.ros.dds_env import use_project_profile
 
@@ -35,9 +36,11 @@ EXIT_OK = 0
 #: Exit code when the node cannot start: a parameter out of range, a bad combination of
 #: values, or a lifecycle start-up transition that failed.
 EXIT_BAD_PARAMETERS = 2
-#: A node run as its process's program ends this long after its executor stopped, s, even if
-#: its stop or the clean-up after it hangs (the budget is 2 s from the signal).
-STOP_WATCHDOG_S = 1.6
+#: A node run as its process's program ends this long after SIGINT or SIGTERM, s, even if its
+#: stop or the clean-up after it hangs (the budget is 2 s).
+STOP_WATCHDOG_S = 1.7
+#: Longest wait of a node's executor between two looks for a stop signal, s.
+SIGNAL_POLL_S = 0.05
 
 
 def stop_on_sigint():
@@ -47,7 +50,8 @@ def stop_on_sigint():
     A shell without job control starts background jobs with SIGINT ignored, and Python and
     rclpy keep it so; a tool of this package (``mtc-demo``, ``mtc-replay``, ``mtc-request``)
     must still stop on SIGINT (``kill -INT``, a launcher's stop). Call it before
-    ``rclpy.init``. Nodes stop on SIGINT without KeyboardInterrupt (:func:`run_node`).
+    ``rclpy.init``. Nodes stop on SIGINT and SIGTERM without KeyboardInterrupt
+    (:func:`run_node`).
     """
     if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
         signal.signal(signal.SIGINT, signal.default_int_handler)
@@ -194,44 +198,62 @@ def _arm_stop_watchdog(seconds=STOP_WATCHDOG_S):
         return False
 
 
-def _stop_between_callbacks(signum, frame):
-    """Do nothing: in a node, rclpy's own SIGINT handler stops it (see :func:`_run`)."""
+class _StopRequest:
+    """
+    SIGINT's and SIGTERM's handler in a node: note the signal, arm the watchdog.
+
+    Python runs it in the main thread between two bytecodes; the executor polls for it (at
+    most :data:`SIGNAL_POLL_S` apart) and stops between callbacks.
+    """
+
+    def __init__(self, program):
+        self.signum = None
+        self._program = program
+
+    def __call__(self, signum, frame):
+        if self.signum is None and self._program:
+            _arm_stop_watchdog()
+        self.signum = signum
 
 
 def _run(name, make_node, argv, executor, start, stop, program=False):
-    # SIGINT stops a node as SIGTERM does: rclpy's handler shuts the context down and the
-    # executor stops between callbacks. Python's default handler raised KeyboardInterrupt
-    # wherever the main thread was, also in the middle of a callback or of the stop callback
-    # that finishes the recorder's file (most likely what cut a chunk short in a recording of
-    # one fresh-clone run). Set before rclpy.init, which chains to it; it
-    # also covers a process started with SIGINT ignored.
-    signal.signal(signal.SIGINT, _stop_between_callbacks)
+    # The node stops on SIGINT and SIGTERM between callbacks, by a flag its executor loop
+    # polls. Not through rclpy's signal handling: its handler shuts the context down from a
+    # thread of its own, and SIGTERM stops that way outlived the 2 s budget in three
+    # fresh-clone runs (so did SIGINT once it went that way too). Nor by KeyboardInterrupt:
+    # Python raises it wherever the main thread is, also in the middle of a callback or of
+    # the stop that finishes the recorder's file (most likely what cut a chunk short in a
+    # recording of one fresh-clone run). The handlers also cover a process started with
+    # SIGINT ignored (a background job).
+    stop_request = _StopRequest(program)
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, stop_request)
     use_project_profile()
-    rclpy.init(args=argv)
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     spinner = executor() if executor is not None else SingleThreadedExecutor()
     try:
         node = make_node()
         spinner.add_node(node)
-        if start is not None and not start(node):
+        if stop_request.signum is None and start is not None and not start(node):
             print(f'{name}: start-up transition failed', file=sys.stderr)
             return EXIT_BAD_PARAMETERS
-        spinner.spin()
+        while stop_request.signum is None:
+            spinner.spin_once(timeout_sec=SIGNAL_POLL_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, InvalidParameterValueException) as error:
         print(f'{name}: {error}', file=sys.stderr)
         return EXIT_BAD_PARAMETERS
     except Exception:  # noqa: B902 - only a shutdown during a ROS call is a clean stop
-        # A signal can shut the context down while a ROS call runs (start-up, the executor
-        # building its wait set); rclpy then raises RCLError rather than
-        # ExternalShutdownException.
+        # Another thread can shut the context down while a ROS call runs; rclpy then raises
+        # RCLError rather than ExternalShutdownException.
         if rclpy.ok():
             raise
     finally:
-        if program:
-            # From here on the process is stopping: the node's own stop (the recorder
-            # finishes its file, threads are joined), ROS and DDS clean-up, the exit.
+        if program and stop_request.signum is None:
+            # Stopping for another reason (the context shut down, an error): the watchdog
+            # bounds the rest as well.
             _arm_stop_watchdog()
         if node is not None and stop is not None:
             stop(node)
