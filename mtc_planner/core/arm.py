@@ -37,9 +37,11 @@ import numpy as np
 
 from mtc_planner.core.forces import Environment, HandForce, Spring
 
-__all__ = ['ArmParams', 'Arm']
+__all__ = ['ArmParams', 'Arm', 'joint_names', 'link_count']
 
 _PARAM_FIELDS = ('mass', 'length', 'com', 'inertia', 'viscosity')
+# Names of the first joints; joints beyond them are numbered (joint4, joint5, ...).
+_NAMED_JOINTS = ('shoulder', 'elbow', 'wrist')
 _UNITS = {'mass': 'kg', 'length': 'm', 'com': 'm', 'inertia': 'kg m^2',
           'viscosity': 'N m s/rad'}
 
@@ -49,6 +51,55 @@ _PARALLEL_AXIS_RTOL = 1e-9
 # Slack on |cos(theta_2)| <= 1 in inverse kinematics: targets this close to the workspace
 # boundary are treated as on it rather than unreachable.
 _IK_COS_TOL = 1e-12
+
+
+def joint_names(n: int) -> tuple:
+    """
+    Return the joint names of an n-link arm, shoulder outwards (the order of every array).
+
+    ``shoulder``, ``elbow``, ``wrist``, then ``joint4``, ``joint5``, ... for n > 3. These are
+    the names of ``joint_states``, of every ``JointTrajectory`` and ``PlanResult`` and of the
+    revolute joints of the arm's URDF.
+
+    Raises
+    ------
+    ValueError
+        If n is not a positive integer.
+
+    """
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f'n must be a positive integer, got {n!r}')
+    numbered = (f'joint{k + 1}' for k in range(len(_NAMED_JOINTS), n))
+    return tuple(_NAMED_JOINTS[:n]) + tuple(numbered)
+
+
+def link_count(sizes, default: int = 2) -> int:
+    """
+    Return the number of links n that per-joint arrays of the given sizes describe.
+
+    n is the size most of the arrays share, among sizes of at least 2; ties go to `default`
+    if it is among them, else to the smallest. Without any array of 2 or more entries it is
+    `default`. An array of another size is then the one to name in an error: a three-entry
+    ``mass`` among two-entry arrays is the odd one out, as is a two-entry ``mass`` among
+    three-entry ones.
+
+    Parameters
+    ----------
+    sizes : iterable of int
+        Entries of each array (``mass``, ``length``, ...).
+    default : int
+        The arm's number of links when the sizes do not say.
+
+    """
+    counts = {}
+    for size in sizes:
+        if size >= 2:
+            counts[size] = counts.get(size, 0) + 1
+    if not counts:
+        return int(default)
+    most = max(counts.values())
+    tied = sorted(size for size, count in counts.items() if count == most)
+    return int(default) if default in tied else tied[0]
 
 
 @dataclass(frozen=True, eq=False)

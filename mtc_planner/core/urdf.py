@@ -13,8 +13,9 @@ The tree, for n links (names for n = 2 in brackets)::
                           └─ joint ``end_effector_joint`` (fixed, at x = L_n)
                                └─ link ``end_effector`` (the hand point)
 
-Links 3, 4, ... are ``hand``, ``link_4``, ...; joints 3, 4, ... ``wrist``, ``joint_4``, ...
-(:func:`link_names`, :func:`joint_names`). Every link frame sits at its proximal joint with
+Links 3, 4, ... are ``hand``, ``link_4``, ...; joints 3, 4, ... ``wrist``, ``joint4``, ...
+(:func:`link_names`, :func:`joint_names`, the names of
+:func:`mtc_planner.core.arm.joint_names`). Every link frame sits at its proximal joint with
 x along the link, so joint i's origin is ``(L_{i-1}, 0, 0)`` in link i-1 and the joint angle
 is the relative angle theta_i of :mod:`mtc_planner.core.arm`; the chain's forward kinematics
 is that of :meth:`~mtc_planner.core.arm.Arm.forward_kinematics`.
@@ -39,7 +40,7 @@ from xml.etree import ElementTree
 
 import numpy as np
 
-from mtc_planner.core.arm import ArmParams
+from mtc_planner.core.arm import ArmParams, joint_names as _joint_names
 
 __all__ = ['ROOT_LINK', 'END_LINK', 'LINK_RADIUS', 'link_names', 'joint_names', 'arm_urdf',
            'central_inertia']
@@ -51,7 +52,6 @@ END_LINK = 'end_effector'
 #: Radius of the links' cylinder visuals, m.
 LINK_RADIUS = 0.02
 _NAMED_LINKS = ('upper_arm', 'forearm', 'hand')
-_NAMED_JOINTS = ('shoulder', 'elbow', 'wrist')
 _COLOURS = ((0.80, 0.45, 0.20, 1.0), (0.25, 0.50, 0.80, 1.0))
 
 
@@ -62,7 +62,7 @@ def link_names(n: int) -> list[str]:
 
 def joint_names(n: int) -> list[str]:
     """Return the names of the n revolute joints, shoulder first (``joint_states`` names)."""
-    return [_NAMED_JOINTS[i] if i < len(_NAMED_JOINTS) else f'joint_{i + 1}' for i in range(n)]
+    return list(_joint_names(n))
 
 
 def central_inertia(params: ArmParams) -> np.ndarray:

@@ -1,7 +1,7 @@
 # Copyright 2026 mtc_planner developers
 # SPDX-License-Identifier: Apache-2.0
 """
-``arm_sim_node``: the simulated two-link arm, a lifecycle node over :mod:`mtc_planner.core.plant`.
+``arm_sim_node``: the simulated n-link arm, a lifecycle node over :mod:`mtc_planner.core.plant`.
 
 The arm (Uno et al. 1989 eq. 3.1 with its own spring, gravity and payload parameters, which
 may differ from the planner's on purpose) is integrated by the core plant's fixed-step RK4 at
@@ -17,8 +17,8 @@ Interface (names relative to the node's namespace):
   header.frame_id of joint_states and hand_position is the id of the rollout being played
   (empty otherwise);
 - subscribes ``torque_profile`` (trajectory_msgs/JointTrajectory): a whole feed-forward
-  torque profile, the points' effort giving z(t) at their time_from_start (joints shoulder,
-  elbow, or unnamed in that order), with z interpolated linearly onto the step grid. The
+  torque profile, the points' effort giving z(t) at their time_from_start (the arm's joints
+  by name, or unnamed in the order of ``joint_states``), with z interpolated linearly onto the step grid. The
   header's frame_id is the *rollout id*; its stamp says when the profile starts:
 
   * zero: on arrival, from the arm's state then (usually just set by ``reset``: the
@@ -92,6 +92,13 @@ plus a floor) and a command delay in steps. ``joint_states`` and ``executed_traj
 carry the noisy measurement, their ``effort`` the torque actually applied; the arm's own
 state stays true.
 
+Links: the ``arm.*`` parameters set the number of links n (any n >= 2, every array of the
+same length); ``initial_position`` and ``limits.position_lower``/``upper`` then have n entries
+too, and the joints are named shoulder, elbow, wrist, joint4, ...
+(:func:`mtc_planner.core.arm.joint_names`) in ``joint_states``, ``executed_trajectory`` and
+``robot_description``. Profiles, setpoints and resets of another number of joints are refused
+naming the field (a status or a log line), and the simulator goes on.
+
 Lifecycle: ``on_configure`` reads the parameters and creates the publishers, subscriptions and
 the service; ``on_activate`` starts the simulation thread; ``on_deactivate`` stops it;
 ``on_cleanup`` destroys what configure created. With ``autostart`` (default) the node
@@ -163,8 +170,8 @@ PARAMETERS = [
               'go out every step', low=1, high=100_000),
     ParamSpec('idle_publish_rate', 20.0, 'as fast as possible: rate of re-publishing an idle '
               'arm\'s state, Hz', low=0.1, high=1000.0),
-    ParamSpec('initial_position', [0.5, 1.7], 'joint angles at start, rad (the arm starts at '
-              'rest with its holding torque)', low=-2 * math.pi, high=2 * math.pi),
+    ParamSpec('initial_position', [0.5, 1.7], 'joint angles at start, rad, one per link (the '
+              'arm starts at rest with its holding torque)', low=-2 * math.pi, high=2 * math.pi),
     ParamSpec('gravity', [0.0, 0.0], 'gravity in the arm\'s plane, m/s^2 (Uno Fig. 7: 0 9.81)',
               low=-100.0, high=100.0),
     ParamSpec('payload_mass', 0.0, 'point mass held in the hand, kg', low=0.0, high=100.0),
@@ -176,9 +183,9 @@ PARAMETERS = [
     ParamSpec('limits.velocity', 50.0, 'largest allowed |theta_dot_i|, rad/s',
               low=1e-6, high=1e6),
     ParamSpec('limits.position_lower', [-2 * math.pi, -math.pi], 'smallest allowed joint '
-              'angles, rad', low=-1e3, high=1e3),
+              'angles, rad, one per link', low=-1e3, high=1e3),
     ParamSpec('limits.position_upper', [2 * math.pi, math.pi], 'largest allowed joint '
-              'angles, rad', low=-1e3, high=1e3),
+              'angles, rad, one per link', low=-1e3, high=1e3),
     ParamSpec('markers.rate', 30.0, 'arm_markers: stick figures a second of wall time, Hz; '
               '0 turns the figure, the executed path and executed_hand_speed off',
               low=0.0, high=1000.0),
@@ -225,8 +232,8 @@ class SimConfig:
         s.
     arm : Arm
         The plant.
-    x0 : ndarray, shape (6,)
-        Initial state (theta rad, theta_dot rad/s, z N m).
+    x0 : ndarray, shape (3n,)
+        Initial state (theta rad, theta_dot rad/s, z N m) of the n-link arm.
     limits : PlantLimits
     depth : int
     autostart : bool
@@ -262,11 +269,22 @@ class SimConfig:
         return self.dt_ns / _NS_PER_S
 
 
-def _pair(vals, name):
+def _pair(vals, name, n=2, what=''):
     value = [float(v) for v in vals[name]]
-    if len(value) != 2:
-        raise ValueError(f'{name} must have 2 entries, got {len(value)}')
+    if len(value) != n:
+        raise ValueError(f'{name} must have {n} entries{what}, got {len(value)}')
     return np.array(value)
+
+
+def _per_joint(vals, name, n):
+    """Return a per-joint parameter (n,), or raise ValueError naming it."""
+    return _pair(vals, name, n, f' (one per joint: {", ".join(convert.joint_names(n))}, as '
+                 'the arm.* arrays)')
+
+
+def _parts(n):
+    """Return the slices of theta, theta_dot and z in a state row (3n,)."""
+    return slice(0, n), slice(n, 2 * n), slice(2 * n, 3 * n)
 
 
 def config_from_values(vals):
@@ -284,15 +302,16 @@ def config_from_values(vals):
     spring = Spring(stiffness, _pair(vals, 'spring.anchor')) if stiffness > 0 else None
     arm = Arm(params, gravity=_pair(vals, 'gravity'),
               payload_mass=float(vals['payload_mass']), hand_force=spring)
-    lower = _pair(vals, 'limits.position_lower')
-    upper = _pair(vals, 'limits.position_upper')
+    n = params.n
+    lower = _per_joint(vals, 'limits.position_lower', n)
+    upper = _per_joint(vals, 'limits.position_upper', n)
     if np.any(lower >= upper):
         raise ValueError(f'limits.position_lower {lower.tolist()} must be below '
                          f'limits.position_upper {upper.tolist()}')
     limits = PlantLimits(torque=float(vals['limits.torque']),
                          velocity=float(vals['limits.velocity']),
                          position_lower=lower, position_upper=upper)
-    q0 = _pair(vals, 'initial_position')
+    q0 = _per_joint(vals, 'initial_position', n)
     if np.any(q0 < lower) or np.any(q0 > upper):
         raise ValueError(f'initial_position {q0.tolist()} must lie within the position limits')
     z0 = arm.holding_torque(q0)
@@ -306,11 +325,11 @@ def config_from_values(vals):
                      joint_states_every=1 if real_time else int(vals['fast.joint_states_every']),
                      aux_every=int(vals['fast.aux_every']),
                      idle_period=1.0 / float(vals['idle_publish_rate']), arm=arm,
-                     x0=np.concatenate([q0, np.zeros(2), z0]), limits=limits,
+                     x0=np.concatenate([q0, np.zeros(n), z0]), limits=limits,
                      depth=int(vals['qos.depth']), autostart=bool(vals['autostart']),
                      noise=NoiseConfig(*(vals[f'noise.{name}'] for name in (
                          'position', 'velocity', 'torque_fraction', 'torque_floor',
-                         'delay_steps'))).resolved(2, prefix='noise.'),
+                         'delay_steps'))).resolved(n, prefix='noise.'),
                      noise_seed=int(vals['noise.seed']),
                      marker_rate=float(vals['markers.rate']),
                      fast_figures=bool(vals['markers.fast_figures']))
@@ -321,7 +340,7 @@ def robot_description(cfg):
     arm = cfg.arm
     torque, velocity, lower, upper, _ = cfg.limits.resolved(arm.n)
     return arm_urdf(arm.params, position_lower=lower, position_upper=upper, velocity=velocity,
-                    effort=torque, payload_mass=arm.payload_mass, names=convert.JOINT_NAMES)
+                    effort=torque, payload_mass=arm.payload_mass, names=convert.joint_names(arm.n))
 
 
 class _Rollout:
@@ -330,10 +349,10 @@ class _Rollout:
     def __init__(self, rollout_id, t_ns, z, start_ns=0):
         self.id = rollout_id
         self.t_ns = t_ns          # (N,) int64, from the rollout's start
-        self.z = z                # (N, 2) N m
+        self.z = z                # (N, n) N m
         self.k = 0                # index of the last sample reached
         self.start_ns = start_ns  # simulation time of sample 0 (the stamp of a scheduled one)
-        self.states = []          # blocks of (m, 6) states, sample 0 first
+        self.states = []          # blocks of (m, 3n) states, sample 0 first
         self.published = 0        # joint_states published for this rollout
 
     def split_at(self, t_ns):
@@ -368,6 +387,7 @@ class ArmSimNode(LifecycleNode):
         self._entities = []
         # Simulation state, owned by the simulation thread once it runs.
         self._x = self._config.x0.copy()
+        self._set_parts(self._config)
         self._t_ns = 0
         self._halted = ''
         self._setpoint = None
@@ -378,6 +398,12 @@ class ArmSimNode(LifecycleNode):
     def config(self):
         """Return the parameters as a :class:`SimConfig` (the active one is set at configure)."""
         return self._config
+
+    def _set_parts(self, cfg):
+        """Take the number of joints and the state's parts from a config."""
+        self._n = cfg.arm.n
+        self._names = convert.joint_names(self._n)
+        self._pos, self._vel, self._eff = _parts(self._n)
 
     def _set_config(self, config):
         self._config = config
@@ -394,8 +420,9 @@ class ArmSimNode(LifecycleNode):
         cfg = self._active_config
         warmup()  # compile (or load) the plant's kernel now, not on the first rollout
         self._x = cfg.x0.copy()
+        self._set_parts(cfg)
         self._rng = np.random.default_rng(cfg.noise_seed)
-        self._channel = TorqueChannel(cfg.noise, self._x[4:], self._rng)
+        self._channel = TorqueChannel(cfg.noise, self._x[self._eff], self._rng)
         self._t_ns = 0
         self._halted = ''
         self._setpoint = None
@@ -488,7 +515,7 @@ class ArmSimNode(LifecycleNode):
                 Float64MultiArray, 'executed_hand_speed', reliable)
             # The first message of each type loads its type support (tens of ms): here, not
             # in the first rollout.
-            q0 = cfg.x0[:2]
+            q0 = cfg.x0[:cfg.arm.n]
             self._figure = markers.StickFigure(cfg.arm.n, markers.figure_lifetime(cfg.marker_rate))
             markers.path_marker('executed_path', 0, cfg.arm.joint_positions(q0), (0, 0))
             markers.hand_speed_msg([0.0, cfg.dt], np.zeros((2, 2)), '')
@@ -506,10 +533,10 @@ class ArmSimNode(LifecycleNode):
                                                          divmod(stamp_ns, _NS_PER_S)))
 
     def _publish_executed(self, t, states):
-        """Publish a finished rollout's hand path and speed (states (N, 6) at t (N,) s)."""
+        """Publish a finished rollout's hand path and speed (states (N, 3n) at t (N,) s)."""
         if self._marker_pub is None or not self._marker_pub.is_activated:
             return
-        hand = self._active_config.arm.forward_kinematics(states[:, :2])
+        hand = self._active_config.arm.forward_kinematics(states[:, self._pos])
         stamp = divmod(self._t_ns, _NS_PER_S)
         self._marker_pub.publish(MarkerArray(markers=[
             markers.path_marker('executed_path', 0, hand, stamp)]))
@@ -544,7 +571,7 @@ class ArmSimNode(LifecycleNode):
 
     def _on_setpoint(self, msg):
         try:
-            _, _, z = convert.joint_state_arrays(msg, require=('effort',))
+            _, _, z = convert.joint_state_arrays(msg, names=self._names, require=('effort',))
         except ValueError as error:
             self.get_logger().warn(f'ignoring torque_command: {error}')
             return
@@ -628,31 +655,32 @@ class ArmSimNode(LifecycleNode):
 
     def _reset(self, cfg, request):
         parts = []
-        for name, current in (('position', self._x[:2]), ('velocity', self._x[2:4]),
-                              ('effort', self._x[4:])):
+        for name, current in (('position', self._x[self._pos]), ('velocity', self._x[self._vel]),
+                              ('effort', self._x[self._eff])):
             value = np.asarray(getattr(request, name), dtype=float)
             if value.size == 0:
                 parts.append(current)
                 continue
-            if value.shape != (2,):
-                return False, f'{name} must have 2 entries (shoulder, elbow) or none, got ' \
-                    f'{value.size}'
+            if value.shape != (self._n,):
+                return False, f'{name} must have {self._n} entries ' \
+                    f'({", ".join(self._names)}) or none, got {value.size}'
             if not np.all(np.isfinite(value)):
                 return False, f'{name} must be finite, got {value.tolist()}'
             parts.append(value)
         x = np.concatenate(parts)
-        torque, velocity, lower, upper, _ = cfg.limits.resolved(2)
-        if np.any(x[:2] < lower) or np.any(x[:2] > upper):
-            return False, f'position {x[:2].tolist()} rad is outside the position limits'
-        if np.any(np.abs(x[2:4]) > velocity):
-            return False, f'velocity {x[2:4].tolist()} rad/s exceeds limits.velocity'
-        if np.any(np.abs(x[4:]) > torque):
-            return False, f'effort {x[4:].tolist()} N m exceeds limits.torque'
+        torque, velocity, lower, upper, _ = cfg.limits.resolved(self._n)
+        q, qd, z = x[self._pos], x[self._vel], x[self._eff]
+        if np.any(q < lower) or np.any(q > upper):
+            return False, f'position {q.tolist()} rad is outside the position limits'
+        if np.any(np.abs(qd) > velocity):
+            return False, f'velocity {qd.tolist()} rad/s exceeds limits.velocity'
+        if np.any(np.abs(z) > torque):
+            return False, f'effort {z.tolist()} N m exceeds limits.torque'
         self._drop_scheduled('preempted by a reset')
         if self._rollout is not None:
             self._end_rollout(RolloutStatus.STATUS_PREEMPTED, 'preempted by a reset')
         self._x = x
-        self._channel.reset(x[4:])
+        self._channel.reset(x[self._eff])
         self._halted = ''
         self._setpoint = None
         self._wall0 = None
@@ -714,17 +742,17 @@ class ArmSimNode(LifecycleNode):
 
     def _start_rollout(self, rollout, preempt='on arrival'):
         z0 = rollout.z[0]
-        if np.any(np.abs(z0 - self._x[4:]) > PROFILE_TORQUE_ATOL):
+        if np.any(np.abs(z0 - self._x[self._eff]) > PROFILE_TORQUE_ATOL):
             # z is a state: the current movement goes on.
             self._reject(rollout.id, f'its first effort {z0.tolist()} N m differs from the '
-                         f'arm\'s torque {self._x[4:].tolist()} N m at its start t = '
+                         f'arm\'s torque {self._x[self._eff].tolist()} N m at its start t = '
                          f'{self._t_ns / _NS_PER_S:.6f} s (z is a state)')
             return
         if self._rollout is not None:
             self._end_rollout(RolloutStatus.STATUS_PREEMPTED,
                               f'preempted by torque_profile {rollout.id!r} {preempt} '
                               f't = {self._t_ns / _NS_PER_S:.6f} s', executed=True)
-        self._x[4:] = z0
+        self._x[self._eff] = z0
         rollout.start_ns = self._t_ns
         rollout.states.append(self._measure(self._x[None].copy()))
         self._rollout = rollout
@@ -736,13 +764,14 @@ class ArmSimNode(LifecycleNode):
         """Return the step grid (ns from the start) and the torques on it, from a profile."""
         names = traj.joint_names
         effort = traj.effort
-        if names and list(names) != list(convert.JOINT_NAMES):
-            if sorted(names) != sorted(convert.JOINT_NAMES):
-                raise ValueError(f'joint_names must be {list(convert.JOINT_NAMES)}, got '
-                                 f'{list(names)}')
-            effort = effort[:, [list(names).index(n) for n in convert.JOINT_NAMES]]
-        if effort.shape[0] < 2 or effort.shape[1] != 2:
-            raise ValueError('points must give effort for both joints in at least two points, '
+        joints, n = list(self._names), self._n
+        if names and list(names) != joints:
+            if sorted(names) != sorted(joints):
+                raise ValueError(f'joint_names must be {joints}, got {list(names)}')
+            effort = effort[:, [list(names).index(name) for name in joints]]
+        if effort.shape[0] < 2 or effort.shape[1] != n:
+            every = 'both joints' if n == 2 else f'all {n} joints'
+            raise ValueError(f'points must give effort for {every} in at least two points, '
                              f'got {effort.shape[0]} points of {effort.shape[1]} efforts')
         if not np.all(np.isfinite(effort)):
             raise ValueError('points[].effort must be finite')
@@ -756,7 +785,7 @@ class ArmSimNode(LifecycleNode):
         else:
             grid[-1] = end_ns
         tg = grid / _NS_PER_S
-        z = np.column_stack([np.interp(tg, t, effort[:, j]) for j in range(2)])
+        z = np.column_stack([np.interp(tg, t, effort[:, j]) for j in range(n)])
         return grid, z
 
     def _block_end(self, t_ns):
@@ -808,7 +837,7 @@ class ArmSimNode(LifecycleNode):
             self._end_rollout(RolloutStatus.STATUS_DONE, 'profile played', executed=True)
 
     def _advance_idle(self, cfg, steps):
-        z_now = self._x[4:].copy()
+        z_now = self._x[self._eff].copy()
         target = z_now if self._setpoint is None else self._setpoint
         t_rel = np.arange(steps + 1, dtype=np.int64) * cfg.dt_ns
         # Up to a scheduled start at most (the last step shorter if it is off the grid).
@@ -834,17 +863,17 @@ class ArmSimNode(LifecycleNode):
 
     def _applied(self, z):
         """
-        Return the torque applied for the commands z (k + 1, 2), row 0 the arm's own torque.
+        Return the torque applied for the commands z (k + 1, n), row 0 the arm's own torque.
 
         Delay and motor noise (``noise.*``) act on the commands after row 0, which is the
         torque state itself; without them z is returned as it is.
         """
         if not self._active_config.noise.motor:
             return z
-        return np.vstack([self._x[4:], self._channel.play(z[1:])])
+        return np.vstack([self._x[self._eff], self._channel.play(z[1:])])
 
     def _measure(self, states):
-        """Return the measurement of true states (m, 6): sensor noise on angles, velocities."""
+        """Return the measurement of true states (m, 3n): sensor noise on angles, velocities."""
         return self._active_config.noise.measure(states, self._rng)
 
     def _end_rollout(self, status, message, executed=False):
@@ -853,8 +882,9 @@ class ArmSimNode(LifecycleNode):
             states = np.vstack(rollout.states)
             t = rollout.t_ns[:states.shape[0]] / _NS_PER_S
             self._executed_pub.publish(convert.encode_joint_trajectory(
-                t, states[:, :2], states[:, 2:4], None, states[:, 4:], frame_id=rollout.id,
-                stamp=divmod(rollout.start_ns, _NS_PER_S)))
+                t, states[:, self._pos], states[:, self._vel], None, states[:, self._eff],
+                frame_id=rollout.id, stamp=divmod(rollout.start_ns, _NS_PER_S),
+                names=self._names))
         self._publish_status(rollout.id, status, message, rollout.published)
         if executed:
             # Viewer data after the status: a controller waiting for it is not delayed.
@@ -874,14 +904,15 @@ class ArmSimNode(LifecycleNode):
         if enc is None:
             if len(self._encoders) > 16:
                 self._encoders.clear()
-            enc = (convert.JointStateEncoder(frame_id), convert.PointStampedEncoder(frame_id),
+            enc = (convert.JointStateEncoder(frame_id, self._names),
+                   convert.PointStampedEncoder(frame_id),
                    convert.ClockEncoder())
             self._encoders[frame_id] = enc
         return enc
 
     def _publish_block(self, states, stamps_ns, frame_id, js_rows=None):
         """
-        Publish joint_states, hand_position and clock for states (m, 6).
+        Publish joint_states, hand_position and clock for states (m, 3n).
 
         joint_states go out for the rows `js_rows` (default all). As fast as possible,
         hand_position and /clock, derived or pacing data, go out every ``fast.aux_every``
@@ -897,8 +928,8 @@ class ArmSimNode(LifecycleNode):
         js_enc, hand_enc, clock_enc = self._encoders_for(frame_id)
         if js_rows is None:
             js_rows = np.arange(len(states))
-        js = js_enc.encode_block(sec[js_rows], nanosec[js_rows], states[js_rows, :2],
-                                 states[js_rows, 2:4], states[js_rows, 4:])
+        js = js_enc.encode_block(sec[js_rows], nanosec[js_rows], states[js_rows, self._pos],
+                                 states[js_rows, self._vel], states[js_rows, self._eff])
         pace = cfg.real_time
         if pace or cfg.aux_every == 1 or len(states) == 1:
             aux = np.arange(len(states))
@@ -908,7 +939,7 @@ class ArmSimNode(LifecycleNode):
         aux_at = {}
         if aux.size:
             hand = hand_enc.encode_block(sec[aux], nanosec[aux],
-                                         cfg.arm.forward_kinematics(states[aux, :2]))
+                                         cfg.arm.forward_kinematics(states[aux, self._pos]))
             clock = clock_enc.encode_block(sec[aux], nanosec[aux])
             aux_at = dict(zip(aux.tolist(), zip(hand, clock)))
         if not self._js_pub.is_activated:
@@ -934,7 +965,7 @@ class ArmSimNode(LifecycleNode):
             both = js_at.keys() & aux_at.keys()
             if both:
                 k = max(both)
-                self._publish_figure(int(stamps_ns[k]), states[k, :2])
+                self._publish_figure(int(stamps_ns[k]), states[k, self._pos])
 
     def _pace(self, stamp_ns):
         """Sleep until the wall time of simulation time `stamp_ns` (real-time mode)."""

@@ -11,7 +11,7 @@ unreachable) and a message naming the field as it is spelled in the message
 
 Results. :class:`PlanOutcome` holds a plan (or an error) as arrays; it becomes a ``PlanResult``
 (flat, sample-major float64 arrays: cheap to decode in any client) and a ``JointTrajectory``
-(joints shoulder and elbow: positions rad, velocities rad/s, accelerations rad/s^2, effort =
+(joints shoulder, elbow, wrist, ... of :func:`joint_names`: positions rad, velocities rad/s, accelerations rad/s^2, effort =
 the planned torque z, N m) two ways:
 
 - as rclpy message objects (:func:`plan_result_msg`), for service and action replies;
@@ -34,7 +34,7 @@ import struct
 
 import numpy as np
 
-from mtc_planner.core.arm import Arm, ArmParams
+from mtc_planner.core.arm import Arm, ArmParams, joint_names, link_count
 from mtc_planner.core.forces import Spring
 from mtc_planner.core.problem import MovementProblem, posture_elbow
 from mtc_planner.ros.cdr import ENCAPSULATION, CdrError, CdrReader, CdrWriter, Field
@@ -51,8 +51,9 @@ __all__ = [
     'stamps_from_seconds', 'STATUS_NAMES',
 ]
 
-#: Joint names of the two-link arm, shoulder first (the order of every joint array).
-JOINT_NAMES = ('shoulder', 'elbow')
+#: Joint names of the two-link arm, shoulder first (the order of every joint array); an n-link
+#: arm's are :func:`joint_names` (n).
+JOINT_NAMES = joint_names(2)
 #: Model names a PlanRequest may give (PlanRequest.MODEL_*).
 MODELS = ('min-jerk', 'min-torque-change')
 #: PlanResult status codes (PlanResult.STATUS_*), by name.
@@ -207,16 +208,22 @@ def _plane(name, vector):
 
 
 def _arm_params(msg, default):
-    """Return the request's arm parameters, or `default` when all its arrays are empty."""
+    """
+    Return the request's arm parameters, or `default` when all its arrays are empty.
+
+    The arm may have any number n >= 2 of links, one entry per joint in every array
+    (:func:`joint_names`); n is the size most arrays share (:func:`link_count`, the default
+    arm's n when they do not say), and an array of another size is named.
+    """
     names = ('mass', 'length', 'com', 'inertia', 'viscosity')
     arrays = {name: np.asarray(getattr(msg, name), dtype=float) for name in names}
     if all(a.size == 0 for a in arrays.values()):
         return default
-    n = len(JOINT_NAMES)
+    n = link_count((a.size for a in arrays.values()), default.n)
     for name, arr in arrays.items():
         if arr.size != n:
             raise _invalid(f'arm.{name} must have {n} entries (one per joint: '
-                           f'{", ".join(JOINT_NAMES)}) or all arm arrays must be empty, '
+                           f'{", ".join(joint_names(n))}) or all arm arrays must be empty, '
                            f'got {arr.size}')
         if not np.all(np.isfinite(arr)):
             raise _invalid(f'arm.{name} must be finite, got {arr.tolist()}')
@@ -628,7 +635,17 @@ def _point_columns(t, q, qd, qdd, z):
     return fields + [Field('i4'), Field('u4')], cols + [sec, nanosec], count
 
 
+def _names_for(names, *arrays):
+    """Return `names`, or those of :func:`joint_names` for the arrays' width (n columns)."""
+    if names is not None:
+        return names
+    widths = [np.shape(a)[-1] for a in arrays if a is not None and np.ndim(a) >= 1]
+    widths = [w for w in widths if w]
+    return joint_names(widths[0]) if widths else JOINT_NAMES
+
+
 def _write_trajectory(writer, frame_id, stamp, names, t, q, qd, qdd, z):
+    names = _names_for(names, q, qd, qdd, z)
     writer.time(*stamp)
     writer.string(frame_id)
     writer.strings(list(names))
@@ -637,7 +654,7 @@ def _write_trajectory(writer, frame_id, stamp, names, t, q, qd, qdd, z):
 
 
 def encode_joint_trajectory(t, q=None, qd=None, qdd=None, z=None, frame_id='', stamp=(0, 0),
-                            names=JOINT_NAMES):
+                            names=None):
     """
     Serialise a ``trajectory_msgs/JointTrajectory`` from arrays, in bulk.
 
@@ -652,8 +669,9 @@ def encode_joint_trajectory(t, q=None, qd=None, qdd=None, z=None, frame_id='', s
         Header frame id.
     stamp : tuple of int
         Header stamp (sec, nanosec).
-    names : sequence of str
-        Joint names.
+    names : sequence of str, optional
+        Joint names; default those of an arm with as many joints as the arrays have columns
+        (:func:`joint_names`).
 
     Returns
     -------
@@ -727,7 +745,7 @@ def trajectory_arrays(msg):
 
 
 def joint_trajectory_msg(t, q=None, qd=None, qdd=None, z=None, frame_id='', stamp=(0, 0),
-                         names=JOINT_NAMES):
+                         names=None):
     """
     Build a ``trajectory_msgs/JointTrajectory`` message object from arrays.
 
@@ -741,7 +759,7 @@ def joint_trajectory_msg(t, q=None, qd=None, qdd=None, z=None, frame_id='', stam
     msg = JointTrajectory()
     msg.header.stamp.sec, msg.header.stamp.nanosec = int(stamp[0]), int(stamp[1])
     msg.header.frame_id = frame_id
-    msg.joint_names = list(names)
+    msg.joint_names = list(_names_for(names, q, qd, qdd, z))
     _, cols, count = _point_columns(t, q, qd, qdd, z)
     rows = [col.tolist() for col in cols[:4]]
     secs, nanos = cols[4].tolist(), cols[5].tolist()
@@ -762,17 +780,6 @@ def joint_trajectory_msg(t, q=None, qd=None, qdd=None, z=None, frame_id='', stam
 
 
 # --- PlanResult -------------------------------------------------------------------------
-def joint_names(n):
-    """
-    Return the joint names of an n-link arm, shoulder outwards.
-
-    ``shoulder``, ``elbow``, ``wrist``, then ``joint4``, ``joint5``, ... (the two-link arm's
-    names are :data:`JOINT_NAMES`).
-    """
-    named = ('shoulder', 'elbow', 'wrist')
-    return tuple(named[:n]) + tuple(f'joint{k + 1}' for k in range(len(named), n))
-
-
 def _result_arrays(outcome):
     """Return the PlanResult's array fields of an outcome, flat, in message order."""
     o = outcome
@@ -919,7 +926,7 @@ def outcome_from_msg(msg):
 
 
 # =========================================================================== joint states
-def joint_state_msg(q, qd, z, stamp=(0, 0), frame_id='', names=JOINT_NAMES):
+def joint_state_msg(q, qd, z, stamp=(0, 0), frame_id='', names=None):
     """
     Build a ``sensor_msgs/JointState``.
 
@@ -931,12 +938,13 @@ def joint_state_msg(q, qd, z, stamp=(0, 0), frame_id='', names=JOINT_NAMES):
         (sec, nanosec).
     frame_id : str
         Header frame id (the rollout id for the simulator's samples).
-    names : sequence of str
-        Joint names.
+    names : sequence of str, optional
+        Joint names; default :func:`joint_names` (n).
 
     """
     from sensor_msgs.msg import JointState
 
+    names = _names_for(names, q, qd, z)
     msg = JointState(name=list(names), position=np.asarray(q, float).tolist(),
                      velocity=np.asarray(qd, float).tolist(),
                      effort=np.asarray(z, float).tolist())

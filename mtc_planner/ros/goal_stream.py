@@ -116,12 +116,17 @@ class GoalStream:
         first calls); paid here, it does not make the first goal late.
         """
         ongoing = None
-        for model, takeover in (('min-torque-change', ''), ('min-jerk', 'replan'),
-                                ('min-jerk', 'superpose')):
+        # The simulator's default posture, the further joints straight.
+        n = self._node.config.defaults.params.n
+        q0 = [0.5, 1.7] + [0.0] * (n - 2)
+        # Minimum jerk plans two-link arms only (inverse kinematics).
+        models = (('min-torque-change', ''), ('min-jerk', 'replan'),
+                  ('min-jerk', 'superpose'))[:3 if n == 2 else 1]
+        for model, takeover in models:
             request = PlanRequest(request_id='warm-up', model=model, duration=0.5)
             request.goal.x, request.goal.y = -0.1, 0.32
-            request.start_state.position = [0.5, 1.7]
-            request.start_state.velocity = [0.3, -0.2]
+            request.start_state.position = q0
+            request.start_state.velocity = [0.3, -0.2] + [0.0] * (n - 2)
             job = self._job_type(request, 'goal')
             if takeover == 'superpose' and ongoing is not None:
                 job.plan_options = {'min_jerk_takeover': 'superpose', 'ongoing': ongoing,
@@ -131,8 +136,8 @@ class GoalStream:
             self._node._answer(job)
             ongoing = job.result if model == 'min-jerk' else None
         # The prediction's compiled plant (loaded from numba's cache on first use).
-        predict_handover(self._arm(self._node.config), [0.5, 1.7, 0.3, -0.2, 0.0, 0.0], 0,
-                         20 * NS_PER_S // 1000)
+        predict_handover(self._arm(self._node.config),
+                         np.r_[q0, 0.3, -0.2, np.zeros(2 * n - 2)], 0, 20 * NS_PER_S // 1000)
 
     # ------------------------------------------------------------------ callbacks
     def on_goal(self, msg):
@@ -169,8 +174,9 @@ class GoalStream:
             sample = convert.decode_joint_state(data)
         except ValueError:
             return
-        if sample.position.size == 2 and sample.velocity.size == 2 and \
-                sample.effort.size == 2:
+        n = self._node.config.defaults.params.n
+        if sample.position.size == n and sample.velocity.size == n and \
+                sample.effort.size == n:
             now = time.time_ns()
             self._measured = (sample, int(info.get('source_timestamp') or now),
                               int(info.get('received_timestamp') or now))
@@ -334,9 +340,10 @@ class GoalStream:
         state = hand_over.state
         request = job.request
         request.model = cfg.defaults.model
-        request.start_state.position = state[:2].tolist()
-        request.start_state.velocity = state[2:4].tolist()
-        request.start_state.effort = state[4:].tolist()
+        n = arm.n
+        request.start_state.position = state[:n].tolist()
+        request.start_state.velocity = state[n:2 * n].tolist()
+        request.start_state.effort = state[2 * n:].tolist()
         playing = next((e for e in relevant if e.profile.profile_id == hand_over.playing),
                        None)
         job.plan_options = self._takeover(cfg, playing, t_h)
@@ -350,7 +357,7 @@ class GoalStream:
                 for values in (ongoing.joint_positions, ongoing.joint_velocities))
         outcome = self._node._answer(job)
         if outcome.ok:
-            outcome = self._pinned(outcome, state[4:])
+            outcome = self._pinned(outcome, state[2 * n:])
         outcome = replace(outcome, start_stamp=divmod(t_h, NS_PER_S))
         return outcome, hand_over, (t_h - self.arm_time_ns()) / NS_PER_S, sample.frame_id
 

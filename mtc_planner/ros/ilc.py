@@ -11,7 +11,8 @@ positions into joint angles and to give the holding torque of X_f.
 
 Interface (names relative to the node's namespace):
 
-- subscribes ``ilc_goal`` (mtc_planner_msgs/PlanRequest: start, goal, duration,
+- subscribes ``ilc_goal`` (mtc_planner_msgs/PlanRequest: start (or start_state.position),
+  goal (or goal_joints), duration,
   sample_period, environment and arm of the *model*, via points passed at free passage
   times, ``measurement_noise`` overriding the parameter of that name). Goals are
   queued and learned one at a time, in order; a goal that cannot be queued or learned is
@@ -37,6 +38,13 @@ Interface (names relative to the node's namespace):
   (JointTrajectory, effort = z, frame_id = rollout id), and reads ``rollout_status`` and,
   by the ``measurement`` parameter, the ``joint_states`` samples (default) or the
   ``executed_trajectory`` record of each rollout (:class:`SimulatorPlant`).
+
+Links: the ``arm.*`` parameters (the model) may describe any n >= 2 links, as may a goal's
+``arm``; the simulator must have as many. Every iteration then takes 3n + 1 rollouts (forward
+differences; 6n + 1 central). A hand goal on a redundant arm (n > 2) leaves the final posture
+free: the learner moves towards the posture of the planner's minimum torque-change plan
+(``initial_command: min-torque-change``); with another first command such a goal fails, and
+goals give ``goal_joints`` instead.
 
 A simulator that stops answering makes the rollout in progress fail after
 ``rollout_timeout`` s: the run is reported ``STATE_FAILED`` naming the cause, and the next goal
@@ -391,11 +399,12 @@ class _Collection:
 
 
 def _joint_order(names, values):
-    """Return per-joint values (..., n) in the order of JOINT_NAMES (names may be empty)."""
+    """Return per-joint values (..., n) in the order of ``joint_names(n)`` (names may be empty)."""
     names = list(names)
-    if not names or names == list(convert.JOINT_NAMES):
+    wanted = list(convert.joint_names(values.shape[-1])) if values.shape[-1] else []
+    if not names or names == wanted:
         return values
-    return values[..., [names.index(name) for name in convert.JOINT_NAMES]]
+    return values[..., [names.index(name) for name in wanted]]
 
 
 class SimulatorPlant:
@@ -405,7 +414,8 @@ class SimulatorPlant:
     ``rollout(x0, t, z)`` resets the simulator to ``x0`` (``reset``), publishes ``z`` as one
     feed-forward torque profile with a fresh rollout id (points at ``t - t[0]``, effort = z),
     collects the rollout's measurement until ``rollout_status`` reports its end, and returns
-    the states at ``t`` as rows (position rad, velocity rad/s, effort N m), shape (N, 6).
+    the states at ``t`` as rows (position rad, velocity rad/s, effort N m), shape (N, 3n) for
+    an n-link arm (n from the state's length; joints named by :func:`convert.joint_names`).
 
     The measurement is either the ``joint_states`` samples whose frame_id is the rollout id
     (one per simulator step, the first at the reset state; complete once ``rollout_status``
@@ -551,7 +561,7 @@ class SimulatorPlant:
         ----------
         timeout : float
             Longest wait, s.
-        x0 : ndarray, shape (6,)
+        x0 : ndarray, shape (3n,)
             State the probe starts from (theta rad, theta_dot rad/s, z N m).
 
         Raises
@@ -577,7 +587,7 @@ class SimulatorPlant:
             # probe tells whether the matched simulator answers.
         x0 = np.asarray(x0, dtype=float)
         t = np.array([0.0, _PROBE_STEP])
-        z = np.tile(x0[2 * len(convert.JOINT_NAMES):], (2, 1))
+        z = np.tile(x0[2 * (x0.size // 3):], (2, 1))
         while True:
             try:
                 self._play(x0, t, z, min(_PROBE_TIMEOUT, deadline - time.monotonic()),
@@ -611,16 +621,16 @@ class SimulatorPlant:
 
         Parameters
         ----------
-        x0 : ndarray, shape (6,)
-            Initial state (theta rad, theta_dot rad/s, z N m).
+        x0 : ndarray, shape (3n,)
+            Initial state (theta rad, theta_dot rad/s, z N m) of the n-link arm.
         t : ndarray, shape (N,)
             Sample times, s, on the simulator's step grid (from ``t[0]``).
-        z : ndarray, shape (N, 2)
-            Torque at `t`, N m (``z[0] == x0[4:]``).
+        z : ndarray, shape (N, n)
+            Torque at `t`, N m (``z[0] == x0[2n:]``).
 
         Returns
         -------
-        ndarray, shape (N, 6)
+        ndarray, shape (N, 3n)
             Measured (position, velocity, effort) at `t`.
 
         """
@@ -655,7 +665,7 @@ class SimulatorPlant:
 
     def _play(self, x0, t, z, timeout, rollout_id):
         """Reset, play, wait for the measurement; return it, or raise as ``rollout``."""
-        n = len(convert.JOINT_NAMES)
+        n = x0.size // 3
         deadline = time.monotonic() + timeout
         current = _Collection(rollout_id, self.measurement)
         self._current = current
@@ -684,7 +694,7 @@ class SimulatorPlant:
             _wait_until(self._node.context, self._topics_matched,
                         max(0.0, deadline - time.monotonic()), self._abort)
             self._profile_pub.publish(convert.encode_joint_trajectory(
-                t - t[0], z=z, frame_id=rollout_id))
+                t - t[0], z=z, frame_id=rollout_id, names=convert.joint_names(n)))
             while not current.done.wait(
                     min(_STALL_PERIOD, max(0.0, deadline - time.monotonic()))):
                 with self._lock:
@@ -784,7 +794,7 @@ def config_from_values(vals):
                                max_duration=float(vals['max_duration']))
     noise = np.array(vals['measurement_noise'], dtype=float)
     try:
-        measurement_std(noise, 2)
+        measurement_std(noise, defaults.params.n)
     except ValueError as error:
         raise ValueError(str(error).replace('measurement_noise', 'measurement_noise '
                                             '(parameter)', 1)) from None
@@ -1017,7 +1027,18 @@ class IlcNode(LifecycleNode):
                     PlanError) as error:
                 raise _GoalFailed(f'initial command: {error}') from None
             initial = self._fit_plan(plan, t, problem.x0)
-        return IlcProblem(t, problem.x0, problem.xf, problem.arm.forward_kinematics,
+        xf = problem.xf
+        if problem.free_goal:
+            # A hand goal on a redundant arm: the learner needs a final posture, the one the
+            # planner's criterion chose.
+            if cfg.initial_command != 'min-torque-change':
+                raise _GoalFailed(
+                    f'invalid goal: a hand goal on a {problem.n}-link arm leaves the final '
+                    'posture free: give goal_joints, or set initial_command to '
+                    'min-torque-change to learn towards the posture the planner chooses')
+            qf = plan.q[-1]
+            xf = np.concatenate([qf, np.zeros(problem.n), problem.arm.holding_torque(qf)])
+        return IlcProblem(t, problem.x0, xf, problem.arm.forward_kinematics,
                           initial, via=problem.via if problem.n_via else None)
 
     @staticmethod
@@ -1104,10 +1125,12 @@ class IlcNode(LifecycleNode):
         if record is not None and self.context.ok() and \
                 result.status in (IlcStatus.CONVERGED, IlcStatus.MAX_ITERATIONS,
                                   IlcStatus.NOISE_LIMITED):
+            n = problem.n
             self._learned_pub.publish(convert.encode_joint_trajectory(
-                result.t - result.t[0], result.states[:, :2], result.states[:, 2:4], None,
+                result.t - result.t[0], result.states[:, :n], result.states[:, n:2 * n], None,
                 result.x, frame_id=goal.goal_id,
-                stamp=self.get_clock().now().seconds_nanoseconds()))
+                stamp=self.get_clock().now().seconds_nanoseconds(),
+                names=convert.joint_names(n)))
         self._report(goal, state, message, record, result.nrollouts, learner)
         if self.context.ok():
             log.info(f'goal {goal.goal_id}: {message} after {result.nit} iterations, '

@@ -24,7 +24,7 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 
-from mtc_planner.core.arm import ArmParams
+from mtc_planner.core.arm import ArmParams, joint_names, link_count
 
 __all__ = ['ParamSpec', 'declare', 'values', 'install_validation', 'arm_specs',
            'arm_params_from', 'check_range']
@@ -170,10 +170,16 @@ def install_validation(node, specs, build: Callable[[dict], Any], on_change: Cal
 
 
 def arm_specs(prefix='arm', what='arm'):
-    """Return the ParamSpecs of an arm's link parameters (defaults: Table 1 of Uno 1989)."""
+    """
+    Return the ParamSpecs of an arm's link parameters (defaults: Table 1 of Uno 1989).
+
+    The arrays may have any length n >= 2 (an n-link arm, joints shoulder, elbow, wrist, ...),
+    all the same.
+    """
     table = ArmParams.uno1989().to_dict()
     return [ParamSpec(f'{prefix}.{name}', [float(v) for v in table[name]],
-                      f'{what}: {text}, {unit}, shoulder then elbow', low=0.0, high=1e3)
+                      f'{what}: {text}, {unit}, one per link from the shoulder out (n >= 2 '
+                      'links, every arm array of the same length)', low=0.0, high=1e3)
             for name, unit, text in _ARM_FIELDS]
 
 
@@ -181,20 +187,23 @@ def arm_params_from(vals, prefix='arm'):
     """
     Return the ArmParams held by `vals` (a {name: value} dict of :func:`arm_specs` names).
 
+    The arm has n links, n the length most of the arrays share
+    (:func:`~mtc_planner.core.arm.link_count`; 2 when they do not say).
+
     Raises
     ------
     ValueError
-        Naming the parameter: wrong length (two links), a non-positive length, or
-        parameters that ArmParams rejects.
+        Naming the parameter: an array of another length than the others (or of fewer than
+        2 entries), a non-positive length, or parameters that ArmParams rejects.
 
     """
-    arrays = {}
-    for name, _, _ in _ARM_FIELDS:
-        value = [float(v) for v in vals[f'{prefix}.{name}']]
-        if len(value) != 2:
-            raise ValueError(f'{prefix}.{name} must have 2 entries (shoulder, elbow), got '
-                             f'{len(value)}')
-        arrays[name] = value
+    arrays = {name: [float(v) for v in vals[f'{prefix}.{name}']] for name, _, _ in _ARM_FIELDS}
+    n = link_count(len(value) for value in arrays.values())
+    for name, value in arrays.items():
+        if len(value) != n:
+            raise ValueError(f'{prefix}.{name} must have {n} entries '
+                             f'({", ".join(joint_names(n))}, as the other {prefix}.* '
+                             f'arrays), got {len(value)}')
     if min(arrays['length']) <= 0.0:
         raise ValueError(f'{prefix}.length must be positive, got {arrays["length"]}')
     try:
