@@ -16,6 +16,8 @@
       viscosity: [0.08, 0.08, 0.05]  # N*m*s/rad, joint viscosities b_i
 /**/ilc:                      # the model of the learning controller's goals
   ros__parameters:
+    eps: 1.0e-05               # rad, rad/s, N*m: eq. A.7's perturbation (at 1e-6 the light hand's
+                               # differences keep the command change above tolerance.step)
     arm:
       mass: [0.9, 1.1, 0.4]          # kg, link masses M_i
       length: [0.25, 0.35, 0.12]     # m, link lengths L_i

@@ -31,6 +31,12 @@ Scenarios are run in order from :data:`SCENARIOS`; each is a function of a :clas
    100 ms into its movement, a second one; the planner takes the moving arm over (no reset),
    with each model; the executed hand paths and speeds go to ``double_step.png``.
 
+With ``--arm FILE`` (the file of ``mtc-plan --arm``, any number of links) every node gets that
+arm as its parameters and the scenarios of :mod:`mtc_planner.cli.demo_arm` run instead
+(``arm_plan_and_play``, ``arm_learn``): a hand goal whose final posture, on a redundant arm,
+the criterion chooses, played on the simulator and learned by the learning controller; the
+plant is in the free plane and ``--movement`` does not apply.
+
 Everything of a run goes to ``OUT/demo-YYYYmmdd-HHMMSS/``: ``summary.json``, the plots
 ``paths.png`` (and ``double_step.png``), the nodes' logs under ``logs/`` and the recording
 under ``bag/``.
@@ -56,13 +62,14 @@ from typing import Callable
 
 import numpy as np
 
+from mtc_planner.cli import demo_arm
 from mtc_planner.core.arm import Arm
 from mtc_planner.core.noise import NoiseConfig
 from mtc_planner.core.targets import MOVEMENTS
 from mtc_planner.ros.dds_env import clean_stale_shm, local_ros_env
 
-__all__ = ['main', 'Demo', 'Child', 'SCENARIOS', 'plan_and_play', 'FOXGLOVE_LAYOUT',
-           'foxglove_line']
+__all__ = ['main', 'Demo', 'Child', 'SCENARIOS', 'ARM_SCENARIOS', 'plan_and_play',
+           'plan_by_action', 'FOXGLOVE_LAYOUT', 'foxglove_line']
 
 # Seconds allowed for each stage of stopping a child: after SIGINT, after SIGTERM.
 _STOP_GRACE = (5.0, 3.0)
@@ -161,11 +168,15 @@ class Demo:
     timeout : float
         Bound of every wait, s.
     movement : mtc_planner.core.targets.Movement
-        The movement the scenarios plan.
+        The movement the scenarios plan (its environment is the simulated plant's).
+    params : ArmParams, optional
+        The arm of every node (``--arm``); default: the nodes' own (Table 1).
+    arm_file : str, optional
+        Where `params` came from (for the summary).
 
     """
 
-    def __init__(self, out_dir, timeout, movement):
+    def __init__(self, out_dir, timeout, movement, params=None, arm_file=None):
         self.out_dir = Path(out_dir)
         self.log_dir = self.out_dir / 'logs'
         self.log_dir.mkdir(parents=True, exist_ok=True)
@@ -184,12 +195,16 @@ class Demo:
         self.noise = (NOISE_SENSOR, NOISE_MOTOR)
         self._rollouts = None
         self._learning = None
+        self.params = params
+        self.arm_file = arm_file
+        # Extra ROS arguments of each node: the arm of --arm.
+        self.node_args = {} if params is None else demo_arm.node_arguments(params)
 
     # ------------------------------------------------------------------ processes
     def start(self, name, module, *ros_args):
-        """Start ``python -m module`` with ROS arguments as a child; return it."""
+        """Start ``python -m module`` with ROS arguments (and the node's arm) as a child."""
         argv = [sys.executable, '-m', module, '--ros-args', '-r', f'__node:={name}',
-                *ros_args]
+                *ros_args, *self.node_args.get(name, ())]
         child = Child(name, argv, self.env, self.log_dir)
         self.children.append(child)
         return child
@@ -295,7 +310,8 @@ class Demo:
         if m.spring_stiffness > 0:
             from mtc_planner.core.forces import Spring
             force = Spring(m.spring_stiffness, m.spring_anchor)
-        return Arm(gravity=m.gravity, payload_mass=self.sim_payload, hand_force=force)
+        return Arm(self.params, gravity=m.gravity, payload_mass=self.sim_payload,
+                   hand_force=force)
 
     # ------------------------------------------------------------------ the simulator
     def _rollout_endpoints(self):
@@ -348,7 +364,8 @@ class Demo:
             self.spin_until(lambda t=topic: self.node.count_publishers(t) > 0,
                             f'the simulator on {topic}')
         reset = self.call(self.reset_client, ResetArm.Request(
-            position=plan.q[0].tolist(), velocity=[0.0, 0.0], effort=plan.z[0].tolist()),
+            position=plan.q[0].tolist(), velocity=[0.0] * plan.q.shape[1],
+            effort=plan.z[0].tolist()),
             'the simulator reset')
         if not reset.success:
             raise DemoError(f'the simulator refused the reset: {reset.message}')
@@ -386,10 +403,12 @@ class Demo:
         self.spin_until(self.reset_client.service_is_ready, 'the reconfigured simulator')
 
     # ------------------------------------------------------------------ the learner
-    def learn(self, goal_id, measurement_noise=(), require_convergence=True, timeout=None):
+    def learn(self, goal_id, measurement_noise=(), require_convergence=True, timeout=None,
+              request=None):
         """
         Have the learning controller learn the movement; return its figures.
 
+        The goal is ``request`` (a PlanRequest with id `goal_id`), by default the movement's.
         ``measurement_noise`` (rad, rad/s) goes in the goal; without
         ``require_convergence`` a run that ends noise-limited is reported, not an error.
         ``timeout`` (s) bounds the run (default: the demo's timeout).
@@ -425,7 +444,7 @@ class Demo:
                         'the learning controller on ilc_goal')
         self.spin_until(lambda: self.node.count_publishers('ilc_iteration') > 0,
                         'the learning controller on ilc_iteration')
-        request = _request(self.movement, goal_id)
+        request = _request(self.movement, goal_id) if request is None else request
         request.measurement_noise = [float(v) for v in measurement_noise]
         publisher.publish(request)
 
@@ -523,6 +542,24 @@ def _movement_lines(m):
             f'({m.goal[0]:.3f}, {m.goal[1]:.3f}) m in {m.duration:g} s']
 
 
+def plan_by_action(demo, request):
+    """Plan a PlanRequest with the planner's ``plan_movement`` action; return the outcome."""
+    from mtc_planner_msgs.action import PlanMovement
+
+    from mtc_planner.ros import convert
+
+    goal_future = demo.plan_client.send_goal_async(PlanMovement.Goal(request=request))
+    goal = demo.spin_until(lambda: goal_future.done() and goal_future.result(),
+                           'the planner to accept the goal')
+    result_future = goal.get_result_async()
+    demo.spin_until(result_future.done, 'the plan')
+    plan = convert.outcome_from_msg(result_future.result().result.result)
+    if not plan.ok:
+        raise DemoError(f'planning failed ({convert.STATUS_NAMES.get(plan.status)}): '
+                        f'{plan.message}')
+    return plan
+
+
 def plan_and_play(demo):
     """
     Plan a minimum torque-change movement and play its torques on the simulator.
@@ -536,21 +573,8 @@ def plan_and_play(demo):
         distance (m), and the summary lines.
 
     """
-    from mtc_planner_msgs.action import PlanMovement
-
-    from mtc_planner.ros import convert
-
     m = demo.movement
-    goal_future = demo.plan_client.send_goal_async(
-        PlanMovement.Goal(request=_request(m, f'demo-{m.name}')))
-    goal = demo.spin_until(lambda: goal_future.done() and goal_future.result(),
-                           'the planner to accept the goal')
-    result_future = goal.get_result_async()
-    demo.spin_until(result_future.done, 'the plan')
-    plan = convert.outcome_from_msg(result_future.result().result.result)
-    if not plan.ok:
-        raise DemoError(f'planning failed ({convert.STATUS_NAMES.get(plan.status)}): '
-                        f'{plan.message}')
+    plan = plan_by_action(demo, _request(m, f'demo-{m.name}'))
     demo.plan = plan
     samples, hand = demo.play(plan, f'demo-{m.name}-rollout')
     deviation = float(np.max(np.linalg.norm(hand - plan.hand[:hand.shape[0]], axis=1)))
@@ -902,6 +926,11 @@ SCENARIOS = (
     Scenario('learn_noisy', learn_noisy, ('planner', 'arm_sim', 'ilc')),
     Scenario('double_step', double_step),
 )
+#: The demo of ``--arm FILE`` (:mod:`mtc_planner.cli.demo_arm`), in order.
+ARM_SCENARIOS = (
+    Scenario('arm_plan_and_play', demo_arm.plan_and_play),
+    Scenario('arm_learn', demo_arm.learn, ('planner', 'arm_sim', 'ilc')),
+)
 #: Topics every scenario relies on the recorder to have before it starts.
 RECORDED_TOPICS = ('plan_result', 'joint_states', 'torque_profile', 'executed_trajectory',
                    'rollout_status')
@@ -941,8 +970,12 @@ def build_parser():
     parser = argparse.ArgumentParser(prog='mtc-demo', description=__doc__.splitlines()[1])
     parser.add_argument('--out', default='runs', metavar='DIR',
                         help='folder for the run folders (default: runs)')
-    parser.add_argument('--movement', default='fig3f', choices=sorted(MOVEMENTS),
+    parser.add_argument('--movement', choices=sorted(MOVEMENTS),
                         help='movement of Uno et al. (1989) to plan (default: fig3f, T4 -> T6)')
+    parser.add_argument('--arm', metavar='PARAMS.yaml',
+                        help='run the demo on this arm (the file of mtc-plan --arm, any number '
+                             'of links; e.g. config/arm_three_link.yaml): its own scenarios, '
+                             'in the free plane')
     parser.add_argument('--timeout', type=float, default=60.0, metavar='S',
                         help='bound of every wait, s (default 60)')
     parser.add_argument('--startup-timeout', type=float, default=300.0, metavar='S',
@@ -954,7 +987,8 @@ def build_parser():
     parser.add_argument('--motor-noise', type=float, default=NOISE_MOTOR, metavar='FRACTION',
                         help='learn_noisy: motor noise std per unit |z| (default '
                              f'{NOISE_MOTOR:g})')
-    parser.add_argument('--scenario', action='append', choices=[s.name for s in SCENARIOS],
+    parser.add_argument('--scenario', action='append',
+                        choices=[s.name for s in SCENARIOS + ARM_SCENARIOS],
                         help='run only this scenario (repeat for several; default: all, in '
                              'order)')
     return parser
@@ -984,6 +1018,25 @@ def main(argv=None):
         except ValueError as error:
             sys.stderr.write(f'mtc-demo: error: {option}: {error}\n')
             return 2
+    params = None
+    scenarios = SCENARIOS
+    if args.arm is not None:
+        from mtc_planner.cli.plan import UsageError, load_arm_params
+        try:
+            params = load_arm_params(args.arm)
+        except UsageError as error:
+            sys.stderr.write(f'mtc-demo: error: {error}\n')
+            return 2
+        if args.movement is not None:
+            sys.stderr.write('mtc-demo: error: argument --movement: not allowed with --arm '
+                             '(the arm demo has its own movement)\n')
+            return 2
+        scenarios = ARM_SCENARIOS
+    wrong = sorted(set(args.scenario or ()) - {s.name for s in scenarios})
+    if wrong:
+        sys.stderr.write(f'mtc-demo: error: argument --scenario: {", ".join(wrong)} '
+                         f'{"needs" if params is None else "is not run with"} --arm\n')
+        return 2
     stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
     out_dir = Path(args.out).resolve() / f'demo-{stamp}'
     suffix = 1
@@ -995,7 +1048,7 @@ def main(argv=None):
     from mtc_planner.ros.runner import stop_on_sigint
     stop_on_sigint()
     previous_term = signal.signal(signal.SIGTERM, _on_sigterm)
-    demo = Demo(out_dir, args.timeout, MOVEMENTS[args.movement])
+    demo = Demo(out_dir, args.timeout, MOVEMENTS[args.movement or 'fig3f'], params, args.arm)
     demo.noise = (args.sensor_noise, args.motor_noise)
     status, summary = 1, {'out_dir': str(out_dir), 'scenarios': [], 'skipped': {},
                           'recording': None, 'plot': None}
@@ -1006,7 +1059,7 @@ def main(argv=None):
         print(f'mtc-demo: started {", ".join(c.name for c in demo.children)}; waiting for '
               'them on the ROS graph', flush=True)
         demo.wait_ready(RECORDED_TOPICS, args.startup_timeout)
-        for scenario in SCENARIOS:
+        for scenario in scenarios:
             if args.scenario and scenario.name not in args.scenario:
                 continue
             missing = sorted(set(scenario.needs) - demo.started)
@@ -1016,7 +1069,8 @@ def main(argv=None):
             print(f'mtc-demo: scenario {scenario.name}', flush=True)
             summary['scenarios'].append(scenario.run(demo))
         if demo.paths:
-            _plot_paths(plot, demo.paths, f'{demo.movement.name}: hand paths')
+            title = demo.movement.name if params is None else f'{params.n}-link arm'
+            _plot_paths(plot, demo.paths, f'{title}: hand paths')
             summary['plot'] = str(plot)
         status = 0
     except DemoError as error:

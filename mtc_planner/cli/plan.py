@@ -61,7 +61,7 @@ from mtc_planner.core.mtc import warmup
 from mtc_planner.core.planner import MODELS, plan
 from mtc_planner.core.problem import MovementProblem
 
-__all__ = ['main', 'build_parser', 'result_to_json']
+__all__ = ['main', 'build_parser', 'result_to_json', 'load_arm_params', 'UsageError']
 
 # Curvature is drawn where the speed exceeds this fraction of its peak.
 _CURVATURE_MIN_SPEED = 0.05
@@ -80,7 +80,7 @@ _FIELD_OPTIONS = {'start': '--start', 'state': '--start-state', 'start_joints': 
                   'payload_mass': '--payload'}
 
 
-class _UsageError(Exception):
+class UsageError(Exception):
     """Invalid command-line input; the message names the option."""
 
 
@@ -89,7 +89,7 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message):
         """Raise a usage error carrying argparse's message."""
-        raise _UsageError(message)
+        raise UsageError(message)
 
 
 def _finite(text: str) -> float:
@@ -195,12 +195,12 @@ def add_end_options(p: argparse.ArgumentParser) -> None:
 
 
 def _write_urdf(args) -> None:
-    """Write the URDF of --arm/--payload to args.urdf, or raise _UsageError."""
+    """Write the URDF of --arm/--payload to args.urdf, or raise UsageError."""
     # The simulator's own description for two links, so the file equals what it publishes.
     from mtc_planner.ros import arm_sim
     from mtc_planner.core.urdf import arm_urdf
 
-    params = _load_arm_params(args.arm) if args.arm else ArmParams.uno1989()
+    params = load_arm_params(args.arm) if args.arm else ArmParams.uno1989()
     vals = {spec.name: spec.default for spec in arm_sim.PARAMETERS}
     vals['payload_mass'] = float(args.payload)
     try:
@@ -213,26 +213,32 @@ def _write_urdf(args) -> None:
             text = arm_urdf(params, velocity=vals['limits.velocity'],
                             effort=vals['limits.torque'], payload_mass=args.payload)
     except ValueError as exc:
-        raise _UsageError(f'argument --arm: {exc}') from None
+        raise UsageError(f'argument --arm: {exc}') from None
     try:
         with open(args.urdf, 'w', encoding='utf-8') as f:
             f.write(text)
     except OSError as exc:
-        raise _UsageError(f'argument --urdf: cannot write {args.urdf!r}: {exc.strerror}') \
+        raise UsageError(f'argument --urdf: cannot write {args.urdf!r}: {exc.strerror}') \
             from None
 
 
-def _load_arm_params(path: str) -> ArmParams:
-    """Read ArmParams from a YAML file, or raise _UsageError naming --arm."""
+def load_arm_params(path: str) -> ArmParams:
+    """
+    Read ArmParams from a YAML file (the ``--arm`` file), or raise UsageError naming --arm.
+
+    The file maps ``mass``, ``length``, ``com``, ``inertia`` and ``viscosity`` to one value
+    per link (:meth:`~mtc_planner.core.arm.ArmParams.from_dict`), e.g.
+    ``config/arm_three_link.yaml``; ``mtc-demo --arm`` reads it here too.
+    """
     try:
         with open(path, encoding='utf-8') as f:
             data = yaml.safe_load(f)
         return ArmParams.from_dict(data)
     except OSError as exc:
-        raise _UsageError(f'argument --arm: cannot read {path!r}: {exc.strerror}') from None
+        raise UsageError(f'argument --arm: cannot read {path!r}: {exc.strerror}') from None
     except (yaml.YAMLError, ValueError, TypeError) as exc:
         detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise _UsageError(f'argument --arm: {path!r}: {detail}') from None
+        raise UsageError(f'argument --arm: {path!r}: {detail}') from None
 
 
 def _option_for(message: str) -> str:
@@ -262,16 +268,16 @@ def start_error(args, n: int):
 
 
 def _problem(args) -> MovementProblem:
-    """Build the movement problem from parsed arguments, or raise _UsageError."""
+    """Build the movement problem from parsed arguments, or raise UsageError."""
     if (args.spring_k is None) != (args.spring_anchor is None):
-        raise _UsageError('argument --spring-k: --spring-k and --spring-anchor go together')
-    params = _load_arm_params(args.arm) if args.arm else None
+        raise UsageError('argument --spring-k: --spring-k and --spring-anchor go together')
+    params = load_arm_params(args.arm) if args.arm else None
     try:
         force = Spring(args.spring_k, args.spring_anchor) if args.spring_k else None
         arm = Arm(params, gravity=args.gravity, payload_mass=args.payload, hand_force=force)
         error = start_error(args, arm.n)
         if error:
-            raise _UsageError(error)
+            raise UsageError(error)
         if args.start_state is not None:
             return MovementProblem.from_state(arm, args.start_state, duration=args.duration,
                                               goal=args.goal, goal_joints=args.goal_joints,
@@ -282,7 +288,7 @@ def _problem(args) -> MovementProblem:
                                goal_joints=args.goal_joints, via=args.via or None,
                                elbow=args.elbow or 'positive', dt=args.dt)
     except ValueError as exc:
-        raise _UsageError(f'argument {_option_for(str(exc))}: {exc}') from None
+        raise UsageError(f'argument {_option_for(str(exc))}: {exc}') from None
 
 
 def _json_array(values) -> list:
@@ -407,7 +413,7 @@ def main(argv=None) -> int:
         if args.urdf and len(missing) == 2 and no_start:
             return EXIT_OK
         if missing:
-            raise _UsageError(f'the following arguments are required: {", ".join(missing)}')
+            raise UsageError(f'the following arguments are required: {", ".join(missing)}')
         problem = _problem(args)
         options = {} if args.method is None else {'method': args.method}
         if args.model == 'min-torque-change':
@@ -421,13 +427,13 @@ def main(argv=None) -> int:
                     res = plan(problem, model=args.model, **options)
                 except ValueError as exc:
                     if args.method is not None and 'method' in str(exc):
-                        raise _UsageError(f'argument --method: {exc}') from None
+                        raise UsageError(f'argument --method: {exc}') from None
                     if 'elbow' in str(exc):
-                        raise _UsageError(f'argument --elbow: {exc}') from None
-                    raise _UsageError(f'argument --model: {exc}') from None
+                        raise UsageError(f'argument --elbow: {exc}') from None
+                    raise UsageError(f'argument --model: {exc}') from None
                 results.append(res)
                 times.append(res.solve_time)
-    except _UsageError as exc:
+    except UsageError as exc:
         sys.stderr.write(f'mtc-plan: error: {exc}\n')
         return EXIT_USAGE
     result = results[-1]

@@ -765,14 +765,14 @@ class ArmSimNode(LifecycleNode):
         names = traj.joint_names
         effort = traj.effort
         joints, n = list(self._names), self._n
-        if names and list(names) != joints:
-            if sorted(names) != sorted(joints):
-                raise ValueError(f'joint_names must be {joints}, got {list(names)}')
-            effort = effort[:, [list(names).index(name) for name in joints]]
         if effort.shape[0] < 2 or effort.shape[1] != n:
             every = 'both joints' if n == 2 else f'all {n} joints'
             raise ValueError(f'points must give effort for {every} in at least two points, '
                              f'got {effort.shape[0]} points of {effort.shape[1]} efforts')
+        if names and list(names) != joints:
+            if sorted(names) != sorted(joints):
+                raise ValueError(f'joint_names must be {joints}, got {list(names)}')
+            effort = effort[:, [list(names).index(name) for name in joints]]
         if not np.all(np.isfinite(effort)):
             raise ValueError('points[].effort must be finite')
         t = traj.t - traj.t[0]
