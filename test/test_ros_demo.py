@@ -4,6 +4,7 @@
 
 import json
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
@@ -117,3 +118,29 @@ def test_demo_double_step_takes_the_moving_arm_over(tmp_path, ros_env):
     assert (folder / 'double_step.png').stat().st_size > 0
     assert summary['recording'] and (folder / 'bag' / 'metadata.yaml').exists()
     assert '/goal' in (folder / 'bag' / 'metadata.yaml').read_text()
+
+
+def test_demo_on_a_three_link_arm(tmp_path, ros_env):
+    """``mtc-demo --arm``: a hand goal with the posture free, played, learned, recorded."""
+    from mtc_planner.bag import reader
+
+    arm = str(Path(__file__).resolve().parents[1] / 'config' / 'arm_three_link.yaml')
+    proc = subprocess.run([sys.executable, '-m', 'mtc_planner.cli.demo', '--out',
+                           str(tmp_path), '--arm', arm], env=ros_env,
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert '3 links (shoulder, elbow, wrist)' in proc.stdout
+    folder, summary = _run_folder(tmp_path)
+    played, learned = summary['scenarios']
+    assert played['scenario'] == 'arm_plan_and_play' and learned['scenario'] == 'arm_learn'
+    assert played['joint_names'] == ['shoulder', 'elbow', 'wrist']
+    assert len(played['final_posture']) == 3
+    assert played['planned_final_hand_error'] < 1e-9
+    assert played['final_hand_error'] < 1e-3 and played['max_path_deviation'] < 1e-3
+    assert learned['converged'] and learned['terminal_error'] < 1e-4
+    # Forward differences: the nominal rollout and 3n = 9 perturbed ones per iteration.
+    assert learned['rollouts'] == 10 * learned['iterations'] + 1
+    assert learned['open_loop_final_error'] > 10 * learned['terminal_error']
+    states = reader.read_topic(folder / 'bag', '/joint_states')
+    assert {tuple(m.name) for m in states.messages} == {('shoulder', 'elbow', 'wrist')}
+    assert all(s['returncode'] == 0 for s in summary['stopped'].values())

@@ -52,8 +52,9 @@ def test_joint_names_extend_the_two_link_names():
     assert joint_names(5) == ('shoulder', 'elbow', 'wrist', 'joint4', 'joint5')
     assert convert.joint_names is joint_names
     assert urdf_joint_names(4) == list(joint_names(4))
-    for bad in (0, -1, 2.0, True):
-        with pytest.raises(ValueError, match='n must be a positive integer'):
+    assert joint_names(0) == ()
+    for bad in (-1, 2.0, True):
+        with pytest.raises(ValueError, match='n must be a non-negative integer'):
             joint_names(bad)
 
 
@@ -167,3 +168,33 @@ def test_trajectories_and_states_name_as_many_joints_as_their_arrays():
         list(joint_names(4))
     assert list(convert.joint_state_msg([], [], [0.0] * 3).name) == list(joint_names(3))
     assert list(convert.joint_state_msg([0.0] * 2, [], []).name) == list(convert.JOINT_NAMES)
+
+
+@pytest.mark.parametrize('content, needle', [
+    (None, 'cannot read'), ('mass: [0.9, 1.1, 0.4]\n', 'missing arm params'),
+    ('[1, 2]\n', 'must be a mapping'),
+    ('mass: [0.9, 1.1, 0.4]\nlength: [0.25, 0.35]\ncom: [0.11, 0.15, 0.06]\n'
+     'inertia: [0.065, 0.1, 0.003]\nviscosity: [0.08, 0.08, 0.05]\n', 'length'),
+])
+def test_demo_with_a_bad_arm_file_exits_2_naming_the_option(tmp_path, capsys, content,
+                                                             needle):
+    from mtc_planner.cli import demo
+
+    path = tmp_path / 'arm.yaml'
+    if content is not None:
+        path.write_text(content)
+    assert demo.main(['--out', str(tmp_path / 'runs'), '--arm', str(path)]) == 2
+    err = capsys.readouterr().err
+    assert 'argument --arm' in err and needle in err, err
+    assert not (tmp_path / 'runs').exists()
+
+
+def test_demo_arm_options_that_do_not_go_together_exit_2(tmp_path, capsys):
+    from mtc_planner.cli import demo
+
+    arm = str(ROOT / 'config' / 'arm_three_link.yaml')
+    for argv, option in ((['--arm', arm, '--movement', 'fig3b'], '--movement'),
+                         (['--arm', arm, '--scenario', 'learn'], '--scenario'),
+                         (['--scenario', 'arm_learn'], '--scenario')):
+        assert demo.main(['--out', str(tmp_path), *argv]) == 2
+        assert f'argument {option}' in capsys.readouterr().err

@@ -19,8 +19,10 @@ in :data:`DURATION` s. Scenarios (:func:`plan_and_play`, :func:`learn`):
 1. ``arm_plan_and_play``: plan the hand goal (``plan_movement``), play the planned torques on
    the simulator from the start posture, compare the executed hand path and final posture
    with the plan;
-2. ``arm_learn``: have the learning controller learn the movement to the posture the planner
-   chose (``goal_joints``), without a model of the plant, and compare it with the plan.
+2. ``arm_learn``: give the simulated arm :data:`EXTRA_PAYLOAD` kg the models do not know, show
+   the plan missing the goal open loop, and have the learning controller learn the hand goal
+   on the heavier arm, from the planner's plan (``initial_command: min-torque-change``)
+   towards the final posture the planner chose.
 """
 
 import numpy as np
@@ -42,6 +44,8 @@ _FURTHER = (0.2, 0.3)
 #: tolerance.step (3e-3 against 1e-3, by core/ilc.py on the plant model); 1e-5 converges in
 #: 4 iterations.
 ILC_EPS = 1e-5
+#: Payload of the simulated arm in :func:`learn` that the models do not know, kg.
+EXTRA_PAYLOAD = 0.2
 
 
 def postures(n):
@@ -65,7 +69,10 @@ def node_arguments(params: ArmParams):
     Return the ROS arguments giving each node the arm: {node: ['-p', 'name:=value', ...]}.
 
     The simulator also gets the start posture as ``initial_position`` and position limits of
-    n joints (the defaults' first joint, +-2 pi rad, and +-pi rad for the others).
+    n joints (the defaults' first joint, +-2 pi rad, and +-pi rad for the others); the
+    learning controller :data:`ILC_EPS`, ``measurement: executed_trajectory`` and the
+    planner's plan as its first command (which a hand goal on a redundant arm needs: the
+    learner moves towards the plan's final posture).
     """
     n = params.n
     arm = [arg for name, values in params.to_dict().items()
@@ -74,7 +81,11 @@ def node_arguments(params: ArmParams):
     sim = arm + ['-p', f'initial_position:={_floats(postures(n)[0])}',
                  '-p', f'limits.position_lower:={_floats(-upper)}',
                  '-p', f'limits.position_upper:={_floats(upper)}']
-    return {'planner': arm, 'arm_sim': sim, 'ilc': arm + ['-p', f'eps:={ILC_EPS!r}']}
+    # The learner reads each rollout's single executed_trajectory record: one message, not
+    # 1000 joint_states (1.4 s a 1 s rollout on two shared cores, against ...).
+    ilc = arm + ['-p', f'eps:={ILC_EPS!r}', '-p', 'measurement:=executed_trajectory',
+                 '-p', 'initial_command:=min-torque-change']
+    return {'planner': arm, 'arm_sim': sim, 'ilc': ilc}
 
 
 def request(request_id, n, goal=None, goal_joints=None):
@@ -147,29 +158,34 @@ def plan_and_play(demo):
 
 def learn(demo):
     """
-    Learn the movement to the planned final posture with the learning controller.
+    Give the simulated arm a payload the models do not know; play the plan, then learn it.
 
     Returns
     -------
     dict
-        Iterations, rollouts (3n + 1 an iteration), wall time, terminal error (m), the largest
-        distance between the learned and the planned hand paths (m), and the summary lines.
+        The open-loop miss (m), iterations, rollouts (3n + 1 an iteration), wall time,
+        terminal error (m), and the summary lines.
 
     """
     from mtc_planner.cli.demo import _figures
 
-    n = demo.params.n
-    goal_id = f'demo-arm{n}-learn'
-    run = demo.learn(goal_id, request=request(goal_id, n, goal_joints=demo.plan.q[-1]))
-    learned = run['hand']
-    deviation = float(np.max(np.linalg.norm(learned - demo.plan.hand[:learned.shape[0]],
-                                            axis=1)))
-    demo.paths[f'learned on the {n}-link simulator'] = (run['t'], learned, 'b:')
+    params = demo.params
+    n = params.n
+    goal = hand_goal(params)
+    demo.reconfigure_simulator(payload_mass=EXTRA_PAYLOAD)
+    _, hand = demo.play(demo.plan, f'demo-arm{n}-payload-open-loop')
+    miss = float(np.linalg.norm(hand[-1] - goal))
+    goal_id = f'demo-arm{n}-payload-learn'
+    run = demo.learn(goal_id, request=request(goal_id, n, goal=goal))
+    demo.paths[f'plan played with +{EXTRA_PAYLOAD:g} kg'] = (
+        demo.plan.t[:hand.shape[0]], hand, 'm-.')
+    demo.paths[f'learned with +{EXTRA_PAYLOAD:g} kg'] = (run['t'], run['hand'], 'b:')
     return {
-        'scenario': 'arm_learn', 'links': n, **_figures(run),
-        'max_distance_to_plan': deviation,
-        'lines': [f'learned      {n} links in {run["iterations"]} iterations, '
-                  f'{run["rollouts"]} rollouts ({3 * n + 1} an iteration), '
-                  f'{run["wall_time"]:.1f} s: {1e3 * run["terminal_error"]:.4f} mm from the '
-                  f'goal; path within {1e3 * deviation:.3f} mm of the plan'],
+        'scenario': 'arm_learn', 'links': n, 'extra_payload': EXTRA_PAYLOAD,
+        'open_loop_final_error': miss, **_figures(run),
+        'lines': [f'payload      +{EXTRA_PAYLOAD:g} kg on the simulated {n}-link arm only: the '
+                  f'plan misses the goal by {1e3 * miss:.2f} mm; learned from it in '
+                  f'{run["iterations"]} iterations, {run["rollouts"]} rollouts '
+                  f'({3 * n + 1} an iteration), {run["wall_time"]:.1f} s, to '
+                  f'{1e3 * run["terminal_error"]:.4f} mm'],
     }

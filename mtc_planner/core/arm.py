@@ -64,11 +64,11 @@ def joint_names(n: int) -> tuple:
     Raises
     ------
     ValueError
-        If n is not a positive integer.
+        If n is not a non-negative integer (0 gives no names: an answer without samples).
 
     """
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValueError(f'n must be a positive integer, got {n!r}')
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+        raise ValueError(f'n must be a non-negative integer, got {n!r}')
     numbered = (f'joint{k + 1}' for k in range(len(_NAMED_JOINTS), n))
     return tuple(_NAMED_JOINTS[:n]) + tuple(numbered)
 
