@@ -153,7 +153,7 @@ def hand_goal_request(request_id, **fields):
 
 @pytest.fixture(scope='module')
 def hand_plan(system):
-    """The planner's answer to the hand goal from START (its default arm: the file's)."""
+    """Return the planner's answer to the hand goal from START (its default arm: the file's)."""
     return system.plan(hand_goal_request('hand-goal'))
 
 
@@ -330,4 +330,3 @@ def test_recorder_records_the_three_joint_arrays(system):
     assert tuple(record.joint_names) == NAMES
     ours = convert.decode_joint_trajectory(system.executed['three-by-name'])
     np.testing.assert_array_equal([p.positions for p in record.points], ours.positions)
-

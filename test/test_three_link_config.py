@@ -176,8 +176,7 @@ def test_trajectories_and_states_name_as_many_joints_as_their_arrays():
     ('mass: [0.9, 1.1, 0.4]\nlength: [0.25, 0.35]\ncom: [0.11, 0.15, 0.06]\n'
      'inertia: [0.065, 0.1, 0.003]\nviscosity: [0.08, 0.08, 0.05]\n', 'length'),
 ])
-def test_demo_with_a_bad_arm_file_exits_2_naming_the_option(tmp_path, capsys, content,
-                                                             needle):
+def test_demo_with_a_bad_arm_file_exits_2_naming_the_option(tmp_path, capsys, content, needle):
     from mtc_planner.cli import demo
 
     path = tmp_path / 'arm.yaml'

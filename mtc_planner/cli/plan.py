@@ -208,8 +208,8 @@ def _write_urdf(args) -> None:
             vals.update({f'arm.{k}': v for k, v in params.to_dict().items()})
             text = arm_sim.robot_description(arm_sim.config_from_values(vals))
         else:
-            # The simulator has two joints: other arms get its torque and velocity limits
-            # and unbounded (continuous) joints.
+            # The simulator's default posture and position limits are for two joints: other
+            # arms get its torque and velocity limits and unbounded (continuous) joints.
             text = arm_urdf(params, velocity=vals['limits.velocity'],
                             effort=vals['limits.torque'], payload_mass=args.payload)
     except ValueError as exc:

@@ -18,8 +18,8 @@ Interface (names relative to the node's namespace):
   (empty otherwise);
 - subscribes ``torque_profile`` (trajectory_msgs/JointTrajectory): a whole feed-forward
   torque profile, the points' effort giving z(t) at their time_from_start (the arm's joints
-  by name, or unnamed in the order of ``joint_states``), with z interpolated linearly onto the step grid. The
-  header's frame_id is the *rollout id*; its stamp says when the profile starts:
+  by name, or unnamed in the order of ``joint_states``), with z interpolated linearly onto
+  the step grid. The header's frame_id is the *rollout id*; its stamp says when the profile starts:
 
   * zero: on arrival, from the arm's state then (usually just set by ``reset``: the
     learning controller's rollouts);

@@ -11,8 +11,8 @@ unreachable) and a message naming the field as it is spelled in the message
 
 Results. :class:`PlanOutcome` holds a plan (or an error) as arrays; it becomes a ``PlanResult``
 (flat, sample-major float64 arrays: cheap to decode in any client) and a ``JointTrajectory``
-(joints shoulder, elbow, wrist, ... of :func:`joint_names`: positions rad, velocities rad/s, accelerations rad/s^2, effort =
-the planned torque z, N m) two ways:
+(joints shoulder, elbow, wrist, ... of :func:`joint_names`: positions rad, velocities rad/s,
+accelerations rad/s^2, effort = the planned torque z, N m) two ways:
 
 - as rclpy message objects (:func:`plan_result_msg`), for service and action replies;
 - as CDR bytes built in bulk with numpy (:func:`encode_plan_result`,
