@@ -143,9 +143,9 @@ def system(tmp_path_factory):
         system.close()
 
 
-def hand_goal_request(request_id, **fields):
+def hand_goal_request(request_id, duration=1.0, **fields):
     msg = PlanRequest(request_id=request_id, model=PlanRequest.MODEL_MIN_TORQUE_CHANGE,
-                      duration=1.0, **fields)
+                      duration=duration, **fields)
     msg.start_state.position = list(START)
     msg.goal.x, msg.goal.y = HAND_GOAL
     return msg
@@ -312,6 +312,30 @@ def test_learning_controller_refuses_a_free_posture_goal_without_a_plan(system):
     (final,) = _learn(system, request)
     assert final.state == IlcIteration.STATE_FAILED and 'goal_joints' in final.message, \
         final.message
+
+
+def test_learning_controller_learns_a_hand_goal_towards_the_planners_posture(system):
+    """initial_command min-torque-change: the free posture is the plan's; 0.6 s movement."""
+    (result,) = system.set('ilc', initial_command='min-torque-change')
+    assert result.successful, result.reason
+    try:
+        request = PlanRequest(request_id='learn-free', duration=0.6)
+        request.start_state.position = list(START)
+        request.goal.x, request.goal.y = HAND_GOAL
+        msgs = _learn(system, request)
+    finally:
+        system.set('ilc', initial_command='rest')
+    final = msgs[-1]
+    assert final.state == IlcIteration.STATE_CONVERGED, final.message
+    assert final.rollouts == PER_ITERATION * final.iteration + 1
+    planned = system.plan(hand_goal_request('free-0.6', duration=0.6))
+    assert planned.ok, planned.message
+    learned = system.graph.spin_until(lambda: system.learned.get('learn-free'),
+                                      'the learned trajectory', TIMEOUT)
+    # The learned movement ends in the posture the planner chose, its hand on the goal.
+    np.testing.assert_allclose(learned.positions[-1], planned.q[-1], atol=1e-3)
+    hand = three_link_arm().forward_kinematics(learned.positions[-1])
+    assert np.linalg.norm(hand - HAND_GOAL) < 1e-4
 
 
 # ============================================================================ recorder
