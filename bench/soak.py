@@ -112,6 +112,7 @@ def client_main(client, warm, count, timeout, workdir):
 
     from mtc_planner.ros import convert
     from mtc_planner.ros.dds_env import use_project_profile
+    from mtc_planner.ros.intake import ThreadSubscription
 
     use_project_profile()
     rclpy.init()
@@ -121,11 +122,11 @@ def client_main(client, warm, count, timeout, workdir):
     state = {'msgs': {}, 'sent': {}, 'answers': {}, 'duplicated': [], 'wrong': []}
 
     def on_result(data):
-        outcome = convert.decode_plan_result(data)
-        rid = outcome.request_id
+        rid = convert.plan_result_request_id(data)
         msgs, answers = state['msgs'], state['answers']
         if rid not in msgs:
-            return
+            return                # another client's: only its id is read
+        outcome = convert.decode_plan_result(data)
         if rid in answers:
             state['duplicated'].append(rid)
             return
@@ -135,10 +136,14 @@ def client_main(client, warm, count, timeout, workdir):
                 outcome.hand[-1][0] - goal.x, outcome.hand[-1][1] - goal.y) < 1e-6):
             state['wrong'].append(rid)
 
+    def take(timeout):
+        for data in results.wait(timeout):
+            on_result(data)
+
     def spin_for(seconds):
         until = time.monotonic() + seconds
         while time.monotonic() < until:
-            rclpy.spin_once(node, timeout_sec=0.05)
+            take(min(0.05, max(0.0, until - time.monotonic())))
 
     def run_round(first, n, settle):
         state.update(msgs={m.request_id: m for m in (_request_msg(client, k)
@@ -149,14 +154,15 @@ def client_main(client, warm, count, timeout, workdir):
             publisher.publish(msg)
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline and len(state['answers']) < n:
-            rclpy.spin_once(node, timeout_sec=0.05)
+            take(0.05)
         spin_for(settle)                     # late duplicates would arrive now
         msgs, answers = state['msgs'], state['answers']
         return {'sent': n, 'answered': len(answers), 'lost': sorted(set(msgs) - set(answers)),
                 'duplicated': state['duplicated'], 'wrong': state['wrong'],
                 'latencies': sorted(answers.values())}
 
-    node.create_subscription(PlanResult, 'plan_result', on_result, QoSProfile(
+    # Answers are taken in this thread, as mtc_planner.client takes them.
+    results = ThreadSubscription(node, PlanResult, 'plan_result', QoSProfile(
         depth=1000, reliability=ReliabilityPolicy.RELIABLE), raw=True)
     publisher = node.create_publisher(PlanRequest, 'plan_request', qos)
     deadline = time.monotonic() + _STARTUP
@@ -170,8 +176,9 @@ def client_main(client, warm, count, timeout, workdir):
     go = workdir / 'go'
     deadline = time.monotonic() + _STARTUP
     while not go.exists() and time.monotonic() < deadline:
-        rclpy.spin_once(node, timeout_sec=0.02)
+        take(0.02)
     (workdir / f'load-client{client}.json').write_text(json.dumps(run_round(0, count, 0.5)))
+    results.destroy()
     node.destroy_node()
     rclpy.shutdown()
     return 0

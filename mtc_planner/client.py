@@ -22,12 +22,13 @@ numpy). Each request gets an id of its own (a random prefix per client and a cou
 answers are matched on it, and answers to unknown ids (another client's, or a request that
 already timed out) are ignored.
 
-Spinning rule: if the node has been added to an executor (that is, somebody spins it, in
-another thread), :meth:`PlannerClient.plan` and :meth:`PlanFuture.result` only wait for the
-answer; otherwise they spin the node themselves, in the calling thread, with a private
-``SingleThreadedExecutor`` (as ``rclpy.spin_until_future_complete`` does). Do not call
-``plan`` from a callback of a single-threaded executor that spins the node (the answer could
-never be delivered): use :meth:`PlannerClient.plan_async` there.
+Waiting rule: the client never needs its node spun. Answers come on a subscription kept out
+of every executor (:class:`~mtc_planner.ros.intake.ThreadSubscription`), and the thread that
+waits for one (:meth:`PlannerClient.plan`, :meth:`PlanFuture.result`, or a poll with
+:meth:`PlanFuture.done`) takes the arrived answers itself, so an answer wakes the waiting
+thread directly. It does not matter whether an executor spins the node, in which thread, or
+whether ``plan`` is called from one of that executor's callbacks; several threads may wait at
+once (one takes the answers and hands the others theirs).
 """
 
 import itertools
@@ -46,9 +47,9 @@ from mtc_planner.ros.convert import PlanOutcome, STATUS_NAMES
 __all__ = ['PlannerClient', 'PlanAnswer', 'PlanFuture', 'PlannerError', 'PlannerTimeout',
            'PlannerUnavailable', 'build_request']
 
-# Longest single wait of the internal spin: bounds how late a cancelled or timed-out wait
-# notices it, not the latency (a message wakes the executor at once).
-_SPIN_SLICE = 0.05
+# Longest single wait for answers: bounds how late a cancelled or timed-out wait notices it,
+# not the latency (an answer wakes the waiting thread at once).
+_WAIT_SLICE = 0.05
 
 
 class PlannerError(RuntimeError):
@@ -118,7 +119,7 @@ class PlanFuture:
     def done(self):
         """Return whether the answer has arrived (or the wait was cancelled)."""
         if not self._event.is_set():
-            self._client._spin_if_needed(0.0)
+            self._client._take_answers(0.0)
         return self._event.is_set()
 
     def cancelled(self):
@@ -323,8 +324,9 @@ class PlannerClient:
 
     def __init__(self, node, namespace='', qos_depth=1000):
         from mtc_planner_msgs.msg import PlanRequest, PlanResult
-        from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        from mtc_planner.ros.intake import ThreadSubscription
 
         self.node = node
         prefix = namespace.rstrip('/') + '/' if namespace else ''
@@ -339,10 +341,12 @@ class PlannerClient:
         self.decode_time = 0.0
         self.decoded = 0
         self._pub = node.create_publisher(PlanRequest, prefix + 'plan_request', qos)
-        self._sub = node.create_subscription(PlanResult, prefix + 'plan_result',
-                                             self._on_result, qos, raw=True)
-        self._executor = SingleThreadedExecutor(context=node.context)
-        self._spin_lock = threading.Lock()
+        self._results = ThreadSubscription(node, PlanResult, prefix + 'plan_result', qos,
+                                           raw=True)
+        self._sub = self._results.subscription
+        # One waiting thread at a time takes the answers; the others wait on the condition.
+        self._taking = threading.Lock()
+        self._taken = threading.Condition()
 
     @property
     def request_topic(self):
@@ -355,38 +359,36 @@ class PlannerClient:
         return self._sub.topic_name
 
     def destroy(self):
-        """Destroy the client's publisher, subscription and private executor."""
-        self._executor.shutdown()
+        """Destroy the client's publisher and subscription (no thread may be waiting)."""
         self.node.destroy_publisher(self._pub)
-        self.node.destroy_subscription(self._sub)
+        self._results.destroy()
 
-    # ------------------------------------------------------------------ spinning
-    def _spun_elsewhere(self):
-        executor = self.node.executor
-        return (executor is not None and executor is not self._executor
-                and self.node in executor.get_nodes())
+    # ------------------------------------------------------------------ waiting
+    def _take_answers(self, timeout):
+        """
+        Take the answers that arrive within ``timeout`` s, in this thread.
 
-    def _spin_if_needed(self, timeout):
-        """Spin the node once for up to ``timeout`` s unless another executor spins it."""
-        if self._spun_elsewhere():
+        Returns False at once if another thread is taking them (it hands this thread its
+        answer).
+        """
+        if not self._taking.acquire(blocking=False):
             return False
-        if not self._spin_lock.acquire(blocking=False):
-            return False        # another thread of the caller's spins it right now
         try:
-            self._executor.add_node(self.node)
-            try:
-                self._executor.spin_once(timeout_sec=timeout)
-            finally:
-                self._executor.remove_node(self.node)
+            for data in self._results.wait(timeout):
+                self._on_result(data)
         finally:
-            self._spin_lock.release()
+            self._taking.release()
+            with self._taken:
+                self._taken.notify_all()
         return True
 
     def _wait(self, event, timeout):
-        """Wait up to ``timeout`` s (None: a slice) for ``event``, spinning if needed."""
-        slice_ = _SPIN_SLICE if timeout is None else min(timeout, _SPIN_SLICE)
-        if not self._spin_if_needed(slice_):
-            event.wait(slice_)
+        """Wait up to ``timeout`` s (None: a slice) for ``event``, taking answers if free."""
+        slice_ = _WAIT_SLICE if timeout is None else min(timeout, _WAIT_SLICE)
+        if not self._take_answers(slice_):
+            with self._taken:
+                if not event.is_set():
+                    self._taken.wait(slice_)
 
     def _wait_for(self, predicate, timeout):
         deadline = time.monotonic() + timeout
@@ -395,7 +397,7 @@ class PlannerClient:
             left = deadline - time.monotonic()
             if left <= 0:
                 return False
-            # Graph changes do not wake an executor: poll in short steps.
+            # Graph changes wake no wait set: poll in short steps.
             self._wait(event, min(left, 0.01))
         return True
 
@@ -403,17 +405,25 @@ class PlannerClient:
     def _on_result(self, data):
         arrived = time.perf_counter()
         try:
-            outcome = convert.decode_plan_result(data)
+            request_id = convert.plan_result_request_id(data)
         except ValueError as exc:
             self.node.get_logger().warning(f'unreadable PlanResult ignored: {exc}')
             return
-        self.decode_time += time.perf_counter() - arrived
-        self.decoded += 1
         with self._lock:
-            future = self._pending.pop(outcome.request_id, None)
+            future = self._pending.pop(request_id, None)
         if future is None:
+            # Another client's answer, or a late one: its id is all that is read.
             self.ignored += 1
             return
+        try:
+            outcome = convert.decode_plan_result(data)
+        except ValueError as exc:
+            self.node.get_logger().warning(f'unreadable PlanResult ignored: {exc}')
+            with self._lock:
+                self._pending[request_id] = future
+            return
+        self.decode_time += time.perf_counter() - arrived
+        self.decoded += 1
         future._set(PlanAnswer.from_outcome(outcome, arrived - future._sent))
 
     def _forget(self, request_id):

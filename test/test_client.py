@@ -139,6 +139,50 @@ def test_a_node_spun_in_another_thread_is_waited_on(client, node):
         executor.remove_node(node)
 
 
+def test_plan_from_a_callback_of_the_executor_that_spins_the_node(client, node):
+    # The answers are not delivered by the executor, so a blocking plan() inside one of
+    # its callbacks gets its answer (through an executor it would wait for ever).
+    from threading import Event, Thread
+
+    from rclpy.executors import SingleThreadedExecutor
+
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    outcome, done = {}, Event()
+
+    def in_callback():
+        timer.cancel()
+        try:
+            outcome['answer'] = client.plan(timeout=60.0, **MOVE)
+        finally:
+            done.set()
+
+    timer = node.create_timer(0.01, in_callback)
+    thread = Thread(target=executor.spin, daemon=True)
+    thread.start()
+    try:
+        assert done.wait(90.0)
+        assert outcome['answer'].ok, outcome['answer'].message
+    finally:
+        executor.shutdown()
+        thread.join(10.0)
+        executor.remove_node(node)
+        node.destroy_timer(timer)
+
+
+def test_threads_waiting_at_once_each_get_their_own_answer(client):
+    from concurrent.futures import ThreadPoolExecutor
+
+    goals = [(0.15, 0.3), (0.1, 0.35), (0.05, 0.4), (0.2, 0.35), (0.12, 0.32), (0.0, 0.45)]
+    with ThreadPoolExecutor(len(goals)) as pool:
+        answers = list(pool.map(lambda g: client.plan(timeout=60.0, **dict(MOVE, goal=g)),
+                                goals))
+    for answer, goal in zip(answers, goals):
+        assert answer.ok, answer.message
+        np.testing.assert_allclose(answer.hand[-1], goal, atol=1e-6)
+    assert len({a.request_id for a in answers}) == len(goals)
+
+
 def test_no_planner_raises_unavailable_within_the_timeout(node):
     c = PlannerClient(node, namespace='nobody_here')
     try:

@@ -398,6 +398,14 @@ class Arm:
 
     def forward_kinematics(self, q) -> np.ndarray:
         """Return the hand position, m, shape (2,) or (N, 2), for joint angles q (rad)."""
+        if self._two is not None and isinstance(q, np.ndarray) and q.shape == (2,):
+            # One two-link posture (every request's ends): plain floats, a tenth of the time.
+            q1, q2 = q.tolist()
+            if not (math.isfinite(q1) and math.isfinite(q2)):
+                raise ValueError('q must be finite')
+            l1, l2 = self._two[5], self._two[6]
+            return np.array([l1 * math.cos(q1) + l2 * math.cos(q1 + q2),
+                             l1 * math.sin(q1) + l2 * math.sin(q1 + q2)])
         q = self._joint('q', q)
         _, cp, sp = self._kin(q)
         return np.stack([cp @ self._length, sp @ self._length], axis=-1)
@@ -480,6 +488,8 @@ class Arm:
             raise ValueError(f'p must have shape (2,) or (N, 2), got {p.shape}')
         if not np.all(np.isfinite(p)):
             raise ValueError('p must be finite')
+        if p.ndim == 1:
+            return self._inverse_kinematics_one(p, elbow)
         l1, l2 = self._length
         r2 = np.sum(p * p, axis=-1)
         cos2 = (r2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
@@ -497,6 +507,23 @@ class Arm:
         q1 = np.mod(q1 + np.pi, 2.0 * np.pi) - np.pi
         q1 = np.where(q1 == -np.pi, np.pi, q1)
         return np.stack([q1, q2], axis=-1)
+
+    def _inverse_kinematics_one(self, p, elbow):
+        """Return :meth:`inverse_kinematics` of one point (2,) with plain floats."""
+        x, y = p.tolist()
+        l1, l2 = self._two[5], self._two[6]
+        r2 = x * x + y * y
+        cos2 = (r2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+        if abs(cos2) > 1.0 + _IK_COS_TOL:
+            rmin, rmax = self.reach
+            raise ValueError(f'p is unreachable: hand distance {math.sqrt(r2):.6g} m from the '
+                             f'shoulder is outside [{rmin:.6g}, {rmax:.6g}] m')
+        q2 = math.acos(min(1.0, max(-1.0, cos2)))
+        if elbow == 'negative':
+            q2 = -q2
+        q1 = math.atan2(y, x) - math.atan2(l2 * math.sin(q2), l1 + l2 * math.cos(q2))
+        q1 = (q1 + math.pi) % (2.0 * math.pi) - math.pi
+        return np.array([math.pi if q1 == -math.pi else q1, q2])
 
     # ----------------------------------------------------------------- dynamics terms
     def _dmat(self, phi):

@@ -42,7 +42,8 @@ from mtc_planner.ros.cdr import ENCAPSULATION, CdrError, CdrReader, CdrWriter, F
 __all__ = [
     'JOINT_NAMES', 'MODELS', 'RequestError', 'PlannerDefaults', 'PlanSpec',
     'plan_spec_from_request', 'PlanOutcome', 'plan_result_msg', 'outcome_from_msg',
-    'encode_plan_result', 'decode_plan_result', 'plan_result_stamp', 'joint_names',
+    'encode_plan_result', 'decode_plan_result', 'plan_result_stamp',
+    'plan_result_request_id', 'joint_names',
     'TrajectoryArrays', 'trajectory_arrays',
     'joint_trajectory_msg', 'encode_joint_trajectory', 'decode_joint_trajectory',
     'joint_state_msg', 'joint_state_arrays', 'decode_joint_state', 'JointStateSample',
@@ -873,6 +874,16 @@ def decode_plan_result(data):
     iterations = reader.uint32()
     return _outcome(request_id, status, message, model, start_stamp, names, arrays, via_times,
                     c_t, c_j, solve_time, queue_time, iterations)
+
+
+def plan_result_request_id(data):
+    """
+    Return the ``request_id`` of a serialised ``PlanResult`` without decoding the rest.
+
+    It is the message's first field, so a client that shares ``plan_result`` with others
+    reads a few bytes of each answer to skip theirs (decoding one costs 0.1 to 0.2 ms).
+    """
+    return CdrReader(data).string()
 
 
 def plan_result_stamp(data):

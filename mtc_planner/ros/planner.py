@@ -84,6 +84,7 @@ from mtc_planner.ros.convert import (
     RequestError,
 )
 from mtc_planner.ros.goal_stream import GoalStream, STRATEGIES
+from mtc_planner.ros.intake import ThreadSubscription
 from mtc_planner.ros.params import (
     ParamSpec,
     arm_params_from,
@@ -321,11 +322,13 @@ class PlannerNode(Node):
         self._shown_lock = threading.Lock()
         self._to_show = None   # (hand, t, via_times, stamp) of the latest plan not yet shown
         self.create_timer(1.0 / self._config.markers_rate, self._show_latest_plan)
+        # The worker takes topic requests itself (:mod:`~mtc_planner.ros.intake`): through
+        # the executor a request waited 0.9 ms for its callback and 0.6 ms more for the worker.
+        self._requests = ThreadSubscription(
+            self, PlanRequest, 'plan_request',
+            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
         self._worker = threading.Thread(target=self._serve, name='planner-worker', daemon=True)
         self._worker.start()
-        self.create_subscription(
-            PlanRequest, 'plan_request', self._on_request,
-            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
         self._goals = GoalStream(self, _Job)
         self.create_subscription(PointStamped, 'goal', self._goals.on_goal, 10)
         self.create_subscription(RolloutStatus, 'rollout_status',
@@ -358,10 +361,9 @@ class PlannerNode(Node):
             self._publish(job, outcome)
             return job
         self._queue.put(job)
+        if threading.current_thread() is not self._worker:
+            self._requests.wake()
         return job
-
-    def _on_request(self, msg):
-        self._submit(_Job(msg, 'topic'))
 
     def _awaitable(self, job):
         """
@@ -420,9 +422,27 @@ class PlannerNode(Node):
         return result
 
     # ------------------------------------------------------------------ the worker
+    def _next_job(self):
+        """
+        Return the next job, taking the topic's requests that have arrived into the queue.
+
+        Topic requests join the queue as they are taken, so requests of every source are
+        served in the order they reached the planner.
+        """
+        while True:
+            if self._stopping.is_set() or not self.context.ok():
+                return self._queue.get()    # close() queues the end marker
+            waiting = not self._queue.empty()
+            for msg in self._requests.wait(0.0 if waiting else None):
+                self._submit(_Job(msg, 'topic'))
+            try:
+                return self._queue.get_nowait()
+            except queue.Empty:
+                continue
+
     def _serve(self):
         while True:
-            job = self._queue.get()
+            job = self._next_job()
             if job is None:
                 return
             started = time.perf_counter()
@@ -532,7 +552,10 @@ class PlannerNode(Node):
                                                convert.STATUS_INTERNAL_ERROR,
                                                'the planner is shutting down'))
         self._queue.put(None)
+        self._requests.wake()
         self._worker.join(timeout=5.0)
+        if not self._worker.is_alive():
+            self._requests.destroy()
 
 
 def main(argv=None):
