@@ -11,7 +11,7 @@ Interface (names relative to the node's namespace, so namespaces and remaps appl
 - publishes the latest successful plan on ``planned_trajectory`` (trajectory_msgs/
   JointTrajectory: joints shoulder, elbow; positions rad, velocities rad/s, accelerations
   rad/s^2, effort = planned torque z N m; reliable, transient local, depth 1; the header's
-  frame_id is the request id);
+  frame_id is the request id), once no request waits in the queue: of a burst, the newest;
 - serves ``compute_plan`` (mtc_planner_msgs/ComputePlan) and the ``plan_movement`` action
   (mtc_planner_msgs/PlanMovement: feedback with the solver's iterations and residuals, and
   cancellation);
@@ -320,6 +320,7 @@ class PlannerNode(Node):
         self._speed_pub = self.create_publisher(Float64MultiArray, 'planned_hand_speed',
                                                 markers.latched_qos())
         self._shown_lock = threading.Lock()
+        self._latest_plan = None   # (outcome, stamp) not yet on planned_trajectory
         self._to_show = None   # (hand, t, via_times, stamp) of the latest plan not yet shown
         self.create_timer(1.0 / self._config.markers_rate, self._show_latest_plan)
         # The worker takes topic requests itself (:mod:`~mtc_planner.ros.intake`): through
@@ -512,10 +513,19 @@ class PlannerNode(Node):
     def _publish(self, job, outcome):
         stamp = self._stamp()
         self._result_pub.publish(convert.encode_plan_result(outcome, stamp))
-        if outcome.ok:
+        with self._shown_lock:
+            if outcome.ok:
+                self._latest_plan = (outcome, stamp)
+            latest = self._latest_plan if self._queue.empty() else None
+            if latest is not None:
+                self._latest_plan = None
+        if latest is not None:
+            # Only the newest plan of a burst: encoding and sending this trajectory took
+            # a tenth of a request's time in the worker, for a topic that keeps one sample.
+            plan_, plan_stamp = latest
             self._trajectory_pub.publish(convert.encode_joint_trajectory(
-                outcome.t, outcome.q, outcome.qd, outcome.qdd, outcome.z,
-                frame_id=outcome.request_id, stamp=stamp))
+                plan_.t, plan_.q, plan_.qd, plan_.qdd, plan_.z,
+                frame_id=plan_.request_id, stamp=plan_stamp))
         job.finish(outcome, stamp)
         if outcome.ok and self._config.markers and outcome.t.size >= 2:
             with self._shown_lock:
