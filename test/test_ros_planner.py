@@ -154,6 +154,29 @@ def test_fifty_requests_back_to_back_are_answered_in_order(system):
         np.testing.assert_allclose(outcome.hand[-1], [0.075, 0.3 + 0.002 * k], atol=1e-6)
 
 
+def test_planned_trajectory_holds_the_newest_plan_of_a_burst(system):
+    # The planner sends planned_trajectory once its queue is empty; the burst's last request
+    # fails, so the newest successful plan is the one before it.
+    ids = [f'newest-{k}' for k in range(30)]
+    msgs = [request(i, goal=(0.075, 0.3 + 0.002 * k)) for k, i in enumerate(ids)]
+    msgs[-1] = request(ids[-1], goal=(0.9, 0.0))          # unreachable
+    system.send(*msgs)
+    outcomes = system.wait_results(ids)
+    assert all(o.ok for o in outcomes[:-1]) and not outcomes[-1].ok
+    latest = []
+    late = system.node.create_subscription(
+        JointTrajectory, 'planned_trajectory', latest.append,
+        QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                   durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    try:
+        system.graph.spin_until(lambda: latest, 'the latched plan')
+        assert latest[-1].header.frame_id == ids[-2]
+        final = Arm().forward_kinematics(np.array(latest[-1].points[-1].positions))
+        np.testing.assert_allclose(final, [0.075, 0.3 + 0.002 * 28], atol=1e-6)
+    finally:
+        system.node.destroy_subscription(late)
+
+
 NAN = float('nan')
 BAD = [
     ('unreachable', request('bad-far', goal=(0.9, 0.0)), PlanResult.STATUS_UNREACHABLE,
