@@ -47,6 +47,8 @@ NAMES = ('shoulder', 'elbow', 'wrist')
 # The bench's three-link start posture (rad) and the free-posture hand goal (m).
 START = (0.3, 1.2, 0.4)
 HAND_GOAL = (0.2, 0.45)
+# A hand goal sent on the planner's goal topic, m.
+GOAL_TOPIC_POINT = (0.1, 0.5)
 # The learning controller's movement: joint goal, rad, in 0.5 s.
 LEARN_GOAL = (0.6, 1.0, 0.1)
 # Rollouts per iteration: the nominal one and 3n = 9 perturbed ones (n = 3).
@@ -336,6 +338,27 @@ def test_learning_controller_learns_a_hand_goal_towards_the_planners_posture(sys
     np.testing.assert_allclose(learned.positions[-1], planned.q[-1], atol=1e-3)
     hand = three_link_arm().forward_kinematics(learned.positions[-1])
     assert np.linalg.norm(hand - HAND_GOAL) < 1e-4
+
+
+# ============================================================================ goal stream
+def test_goal_topic_takes_the_three_link_arm_over(system):
+    """A hand goal on ``goal``: planned from the measured three-joint state, played, reached."""
+    from geometry_msgs.msg import PointStamped
+
+    publisher = system.node.create_publisher(PointStamped, 'goal', 10)
+    system.graph.spin_until(lambda: publisher.get_subscription_count() > 0,
+                            'the planner on goal', TIMEOUT)
+    msg = PointStamped()
+    msg.point.x, msg.point.y = GOAL_TOPIC_POINT
+    publisher.publish(msg)
+    status = system.graph.spin_until(lambda: system.statuses.get('goal-1'),
+                                     'the goal played', TIMEOUT)
+    assert status.status == RolloutStatus.STATUS_DONE, status.message
+    executed = convert.decode_joint_trajectory(system.graph.spin_until(
+        lambda: system.executed.get('goal-1'), 'its executed trajectory', TIMEOUT))
+    assert tuple(executed.joint_names) == NAMES
+    hand = three_link_arm().forward_kinematics(executed.positions[-1])
+    assert np.linalg.norm(hand - GOAL_TOPIC_POINT) < 1e-3
 
 
 # ============================================================================ recorder
