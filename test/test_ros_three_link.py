@@ -263,6 +263,27 @@ def test_simulator_names_its_three_joints_and_plays_as_the_core_plant(system, ha
     assert np.linalg.norm(hand - HAND_GOAL) < 1e-3
 
 
+def test_simulator_describes_its_three_links_and_their_limits(system):
+    from xml.etree import ElementTree
+
+    from std_msgs.msg import String
+
+    from mtc_planner.core.urdf import arm_urdf
+
+    msg = system.graph.wait_for_message(String, 'robot_description', qos=LATCHED,
+                                        timeout=TIMEOUT)
+    robot = ElementTree.fromstring(msg.data)
+    revolute = [j for j in robot.iter('joint') if j.get('type') == 'revolute']
+    assert [j.get('name') for j in revolute] == list(NAMES)
+    upper = [float(j.find('limit').get('upper')) for j in revolute]
+    np.testing.assert_allclose(upper, [2 * np.pi, np.pi, np.pi])
+    # The core's URDF of the same arm and limits, independently of the node.
+    assert msg.data == arm_urdf(ArmParams.uno1989_with_hand(),
+                                position_lower=[-2 * np.pi, -np.pi, -np.pi],
+                                position_upper=[2 * np.pi, np.pi, np.pi], velocity=50.0,
+                                effort=100.0)
+
+
 def test_simulator_refuses_two_joint_commands_and_goes_on(system):
     response = system.reset((0.3, 1.2))
     assert not response.success and 'position must have 3 entries' in response.message
