@@ -97,9 +97,13 @@ class Sim(RosHarness):
 
     def states_of(self, rollout_id):
         """Return the received joint_states of a rollout (decoded once, cached)."""
+        return [m for m in self.states_from(0) if m.header.frame_id == rollout_id]
+
+    def states_from(self, index):
+        """Return the joint_states received from the index-th on, decoded (cached)."""
         for data in self.states[len(self._decoded):]:
             self._decoded.append(deserialize_message(data, JointState))
-        return [m for m in self._decoded if m.header.frame_id == rollout_id]
+        return self._decoded[index:]
 
 
 @pytest.fixture(scope='module')
@@ -227,13 +231,19 @@ def test_reset_rejects_bad_states(sim, fields, reason):
 
 def test_a_streamed_setpoint_advances_one_step_per_command_when_not_real_time(sim):
     posture = (0.45, 1.65)  # used by no other test
+    # Only the samples from here on are searched: the module's earlier tests leave tens of
+    # thousands, and scanning them all on every spin made this test take 18 to 33 s.
+    first = len(sim.states)
     z0 = _hold(sim, posture)
+    scanned = [first]
 
     def reset_sample():
         # The stream may still deliver older samples: wait for the reset state itself.
-        for k, msg in enumerate(sim.states_of('')):
-            if np.array_equal(msg.position, posture):
-                return k + 1, _stamp_ns(msg)
+        start = scanned[0]
+        for k, msg in enumerate(sim.states_from(start)):
+            if msg.header.frame_id == '' and np.array_equal(msg.position, posture):
+                return start + k + 1, _stamp_ns(msg)
+        scanned[0] = len(sim.states)
         return None
 
     count, start_ns = sim.graph.spin_until(reset_sample, 'the reset state')
@@ -241,7 +251,8 @@ def test_a_streamed_setpoint_advances_one_step_per_command_when_not_real_time(si
         sim.commands.publish(convert.joint_state_msg([0.0, 0.0], [0.0, 0.0], z0 + 0.1))
 
     def steps():
-        later = [m for m in sim.states_of('')[count:] if _stamp_ns(m) != start_ns]
+        later = [m for m in sim.states_from(count)
+                 if m.header.frame_id == '' and _stamp_ns(m) != start_ns]
         return later if len({_stamp_ns(m) for m in later}) >= 3 else None
 
     later = sim.graph.spin_until(steps, 'three steps')
