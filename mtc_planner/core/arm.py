@@ -744,6 +744,13 @@ class Arm:
 
     def holding_torque(self, q, t=0.0) -> np.ndarray:
         """Return the static torque holding posture q at rest, g(q) - J^T F(p, 0, t), N m."""
+        if (self._two is not None and isinstance(q, np.ndarray) and q.shape == (2,)
+                and np.ndim(t) == 0):
+            q1, q2 = q.tolist()
+            if not (math.isfinite(q1) and math.isfinite(q2)):
+                raise ValueError('q must be finite')
+            # inverse_dynamics' closed form with qd = qdd = 0: the bias terms alone.
+            return np.array(self._bias2(q1, q2, 0.0, 0.0, t)[3:])
         q = self._joint('q', q)
         return self.inverse_dynamics(q, np.zeros_like(q), np.zeros_like(q), t)
 

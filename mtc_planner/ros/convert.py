@@ -31,6 +31,7 @@ Stamps are (sec, nanosec) pairs; times in s are float64 arrays, samples on axis 
 from dataclasses import dataclass, field, replace
 import math
 import struct
+import threading
 
 import numpy as np
 
@@ -239,6 +240,35 @@ def _arm_params(msg, default):
         raise _invalid(f'arm.{error}') from None
 
 
+#: Arm models of recent requests, newest last: (params, gravity, payload, spring) -> Arm.
+_ARMS = {}
+_ARMS_KEPT = 8
+_ARMS_LOCK = threading.Lock()
+
+
+def _arm_for(params, gravity, payload, stiffness, anchor):
+    """
+    Return the Arm of these parameters and environment, reused across requests.
+
+    Building one takes 40 us, a tenth of a request's checks, and nearly every request asks
+    for the node's arm in the node's environment. An Arm is immutable, so sharing it is
+    safe; the entry holds ``params``, so its id cannot be reused while it is kept.
+    """
+    key = (id(params), float(gravity[0]), float(gravity[1]), float(payload),
+           float(stiffness), float(anchor[0]) if stiffness > 0.0 else 0.0,
+           float(anchor[1]) if stiffness > 0.0 else 0.0)
+    with _ARMS_LOCK:    # the planner's worker and goal threads both build problems
+        entry = _ARMS.get(key)
+        if entry is None or entry[0] is not params:
+            arm = Arm(params, gravity=gravity, payload_mass=payload,
+                      hand_force=Spring(stiffness, anchor) if stiffness > 0.0 else None)
+            entry = (params, arm)
+            _ARMS[key] = entry
+            while len(_ARMS) > _ARMS_KEPT:
+                del _ARMS[next(iter(_ARMS))]
+        return entry[1]
+
+
 def _check_reachable(name, point, arm):
     rmin, rmax = arm.reach
     r = float(np.hypot(*point))
@@ -384,8 +414,7 @@ def plan_spec_from_request(msg, defaults, start_joints=None, start_state=None):
         moving = None if start_joints is not None else _start_state(msg, params.n)
     if moving is not None:
         elbow = msg.elbow or posture_elbow(moving[0])
-    arm = Arm(params, gravity=gravity, payload_mass=payload,
-              hand_force=Spring(stiffness, anchor) if stiffness > 0.0 else None)
+    arm = _arm_for(params, gravity, payload, stiffness, anchor)
     if goal_q.size and (goal_q.shape != (arm.n,) or not np.all(np.isfinite(goal_q))):
         raise _invalid(f'goal_joints must be {arm.n} finite joint angles (rad), got '
                        f'{goal_q.tolist()}')
