@@ -16,6 +16,7 @@ __all__ = ['evaluate', 'project_row', 'FREE_TARGET_MS', 'OTHER_TARGET_MS', 'NUMP
            'FIRST_COMPILE_FACTOR', 'REDUNDANT_TARGET_MS', 'REDUNDANT_FACTOR']
 
 FREE_TARGET_MS = 0.5        # free point-to-point solve, numba, at 0.01 mm
+FREE_MOONSHOT_MS = 0.25     # issue 17's moonshot for the same solve
 CASADI_FACTOR = 100.0       # ... and this many times faster than CasADi/IPOPT's solve alone
 OTHER_TARGET_MS = 2.0       # via-point, large and spring movements
 NUMPY_TARGET_MS = 5.0       # every movement without numba
@@ -87,6 +88,10 @@ def _solver_targets(res) -> list:
     out.append(_row(f'free point-to-point solve <= {FREE_TARGET_MS} ms at {ACCURACY_MM} mm '
                     f'(backend {backend})', t_free,
                     None if t_free is None else bool(t_free <= FREE_TARGET_MS and accurate),
+                    _solver_limit(free), 'ms'))
+    out.append(_row(f'free point-to-point solve <= {FREE_MOONSHOT_MS} ms (issue 17 moonshot)',
+                    t_free,
+                    None if t_free is None else bool(t_free <= FREE_MOONSHOT_MS and accurate),
                     _solver_limit(free), 'ms'))
     casadi = next((r for r in numba.get('baselines', []) if r.get('movement') == 'free'
                    and r.get('variant', '').startswith('solve alone')), None)

@@ -143,11 +143,14 @@ def _results(free_ms, casadi_ms):
 
 def test_verdicts_judge_the_figures():
     met = verdicts.evaluate(_results(0.4, 50.0))
-    assert met[0]['met'] is True and met[1]['met'] is True
+    assert met[0]['met'] is True and met[2]['met'] is True
+    # 0.4 ms meets the 0.5 ms target but not the 0.25 ms moonshot.
+    assert 'moonshot' in met[1]['target'] and met[1]['met'] is False
+    assert verdicts.evaluate(_results(0.2, 50.0))[1]['met'] is True
     missed = verdicts.evaluate(_results(0.9, 50.0))
-    assert missed[0]['met'] is False and missed[1]['met'] is False
+    assert missed[0]['met'] is False and missed[2]['met'] is False
     assert '3 Newton iterations' in missed[0]['limit']
-    assert all(row['met'] is None for row in met[2:])
+    assert all(row['met'] is None for row in met[3:])
 
 
 def test_verdicts_of_the_netns_series_and_the_stops():
