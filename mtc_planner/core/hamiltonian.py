@@ -667,16 +667,180 @@ def _two_link_field(th1, th2, w1, w2, z1, z2, pth1, pth2, pw1, pw2, prm, has_for
             -l0, -l1)
 
 
+def _n_link_field(y, out, oo, n, prm, has_force, ws):
+    """
+    Write dY/dt of one n-link augmented state ``y`` (6n + 1,) to ``out[oo:oo + 6n + 1]``.
+
+    ``prm`` is :attr:`KernelModel.packed`; ``ws`` a workspace of at least 10n + 3n^2 floats.
+    Plain Python over scalars, compiled by numba three ways (any n; n = 3 as a constant,
+    whose loops the compiler unrolls; inlined with n = 3 in the integrator).
+    """
+    # n links. Every vector and matrix lives at an offset of ws (at least 10n + 3n^2
+    # floats) and every coefficient at an offset of prm (KernelModel.packed): no array
+    # views, whose creation and reference counting cost more than the arithmetic at
+    # these sizes (three times the time for three links).
+    ob = n * n                       # prm: c (n x n), beta, length, visc, gravity, ...
+    ol = ob + n
+    ov = ol + n
+    og = ov + n
+    gx, gy = prm[og], prm[og + 1]
+    okp, oan, okv = og + 2, og + 6, og + 8
+    # ws: cos, sin, phid, r, acc, lam, phidd, Lambda (n each), then D, S, M (n x n).
+    cp, sp, pd, wr, wa, wl, pdd, big = 0, n, 2 * n, 3 * n, 4 * n, 5 * n, 6 * n, 7 * n
+    dm = 10 * n
+    sm = dm + n * n
+    mm = sm + n * n
+    phi = 0.0
+    pdv = 0.0
+    for i in range(n):
+        phi += y[i]
+        pdv += y[n + i]
+        ws[cp + i] = np.cos(phi)
+        ws[sp + i] = np.sin(phi)
+        ws[pd + i] = pdv
+    for j in range(n):
+        cj, sj = ws[cp + j], ws[sp + j]
+        ws[dm + j * n + j] = prm[j * n + j]
+        ws[sm + j * n + j] = 0.0
+        for k in range(j + 1, n):
+            ck, sk = ws[cp + k], ws[sp + k]
+            cjk = prm[j * n + k]
+            d = cjk * (cj * ck + sj * sk)
+            s = cjk * (sj * ck - cj * sk)
+            ws[dm + j * n + k] = d
+            ws[dm + k * n + j] = d
+            ws[sm + j * n + k] = s
+            ws[sm + k * n + j] = -s
+    fx = 0.0
+    fy = 0.0
+    if has_force:
+        px, py, vx, vy = -prm[oan], -prm[oan + 1], 0.0, 0.0
+        for i in range(n):
+            li = prm[ol + i]
+            px += li * ws[cp + i]
+            py += li * ws[sp + i]
+            vx -= li * ws[pd + i] * ws[sp + i]
+            vy += li * ws[pd + i] * ws[cp + i]
+        fx = prm[okp] * px + prm[okp + 1] * py + prm[okv] * vx + prm[okv + 1] * vy
+        fy = prm[okp + 2] * px + prm[okp + 3] * py + prm[okv + 2] * vx + prm[okv + 3] * vy
+    # r = z - B theta_dot - T^T N.
+    total = 0.0
+    for j in range(n - 1, -1, -1):
+        nj = prm[ob + j] * (gx * ws[sp + j] - gy * ws[cp + j])
+        for k in range(n):
+            nj += ws[sm + j * n + k] * ws[pd + k] * ws[pd + k]
+        if has_force:
+            nj -= prm[ol + j] * (ws[cp + j] * fy - ws[sp + j] * fx)
+        total += nj
+        ws[wr + j] = y[2 * n + j] - prm[ov + j] * y[n + j] - total
+    # M = T^T D T: M_ab = sum over i >= a, k >= b of D_ik (suffix sums).
+    for a in range(n - 1, -1, -1):
+        run = 0.0
+        for b in range(n - 1, -1, -1):
+            run += ws[dm + a * n + b]
+            ws[mm + a * n + b] = run + (ws[mm + (a + 1) * n + b] if a + 1 < n else 0.0)
+    # Cholesky factor (lower triangle of M, in place), then M acc = r and M lam = psi_w
+    # together.
+    for j in range(n):
+        sdiag = ws[mm + j * n + j]
+        for k in range(j):
+            sdiag -= ws[mm + j * n + k] * ws[mm + j * n + k]
+        dj = np.sqrt(sdiag)
+        ws[mm + j * n + j] = dj
+        for i in range(j + 1, n):
+            sij = ws[mm + i * n + j]
+            for k in range(j):
+                sij -= ws[mm + i * n + k] * ws[mm + j * n + k]
+            ws[mm + i * n + j] = sij / dj
+    for i in range(n):
+        va = ws[wr + i]
+        vl = y[4 * n + i]
+        for k in range(i):
+            lik = ws[mm + i * n + k]
+            va -= lik * ws[wa + k]
+            vl -= lik * ws[wl + k]
+        ws[wa + i] = va / ws[mm + i * n + i]
+        ws[wl + i] = vl / ws[mm + i * n + i]
+    for i in range(n - 1, -1, -1):
+        va = ws[wa + i]
+        vl = ws[wl + i]
+        for k in range(i + 1, n):
+            lki = ws[mm + k * n + i]
+            va -= lki * ws[wa + k]
+            vl -= lki * ws[wl + k]
+        ws[wa + i] = va / ws[mm + i * n + i]
+        ws[wl + i] = vl / ws[mm + i * n + i]
+    run_a = 0.0
+    run_l = 0.0
+    for i in range(n):
+        run_a += ws[wa + i]
+        run_l += ws[wl + i]
+        ws[pdd + i] = run_a
+        ws[big + i] = run_l
+    wkp0, wkp1, wkv0, wkv1 = 0.0, 0.0, 0.0, 0.0
+    if has_force:
+        wx = 0.0
+        wy = 0.0
+        for j in range(n):
+            wx -= ws[big + j] * prm[ol + j] * ws[sp + j]
+            wy += ws[big + j] * prm[ol + j] * ws[cp + j]
+        wkp0 = wx * prm[okp] + wy * prm[okp + 2]
+        wkp1 = wx * prm[okp + 1] + wy * prm[okp + 3]
+        wkv0 = wx * prm[okv] + wy * prm[okv + 2]
+        wkv1 = wx * prm[okv + 1] + wy * prm[okv + 3]
+    run_s = 0.0
+    run_g = 0.0
+    cost = 0.0
+    for k in range(n - 1, -1, -1):
+        st = 0.0
+        dl = 0.0
+        sphi = 0.0
+        dphi2 = 0.0
+        for j in range(n):
+            bj = ws[big + j]
+            st += ws[sm + j * n + k] * bj
+            dl += ws[dm + j * n + k] * bj
+            sphi += ws[sm + k * n + j] * ws[pdd + j]
+            dphi2 += ws[dm + k * n + j] * ws[pd + j] * ws[pd + j]
+        bk, pk, ck, sk = ws[big + k], ws[pd + k], ws[cp + k], ws[sp + k]
+        val = (-bk * sphi + ws[pdd + k] * st + bk * dphi2 - pk * pk * dl
+               + bk * prm[ob + k] * (gx * ck + gy * sk))
+        sg = 2.0 * pk * st
+        if has_force:
+            lk = prm[ol + k]
+            val += (bk * lk * (ck * fx + sk * fy)
+                    - lk * ((ck * wkp1 - sk * wkp0) - pk * (ck * wkv0 + sk * wkv1)))
+            sg -= lk * (ck * wkv1 - sk * wkv0)
+        run_s += val
+        run_g += sg
+        out[oo + k] = y[n + k]
+        out[oo + n + k] = ws[wa + k]
+        out[oo + 2 * n + k] = y[5 * n + k]
+        out[oo + 3 * n + k] = run_s
+        out[oo + 4 * n + k] = -y[3 * n + k] + prm[ov + k] * ws[wl + k] + run_g
+        out[oo + 5 * n + k] = -ws[wl + k]
+        cost += y[5 * n + k] * y[5 * n + k]
+    out[oo + 6 * n] = 0.5 * cost
+
+
 # ===================================================================== numba backend
 if numba is not None:
     # error_model='numpy': no zero-division checks (the inertia matrix is positive definite).
     _njit = numba.njit(cache=True, nogil=True, error_model='numpy')
     # The two-link field is inlined where it is called (a call passes its arrays with a
-    # reference-count update each, as much as the field itself costs); the n-link one is not
-    # (inlining it everywhere doubles the compile time).
+    # reference-count update each, as much as the field itself costs); the n-link one only
+    # in the integrator, with n = 3 a constant there (inlining it everywhere doubles the
+    # compile time). Elsewhere three links call a copy compiled for n = 3: with n known
+    # the compiler unrolls the joint loops, which halves the time of a three-link field.
     _njit_inline = numba.njit(cache=True, nogil=True, error_model='numpy', inline='always')
 
     _two_link_nb = _njit_inline(_two_link_field)
+    _rhs_general = _njit(_n_link_field)
+    _rhs_n_inline = _njit_inline(_n_link_field)
+
+    @_njit
+    def _rhs_three(y, out, oo, prm, has_force, ws):
+        _rhs_n_inline(y, out, oo, 3, prm, has_force, ws)
 
     @_njit_inline
     def _rhs_two(y, out, oo, prm, has_force):
@@ -711,141 +875,22 @@ if numba is not None:
         return (kp[0] * px + kp[1] * py + kv[0] * vx + kv[1] * vy,
                 kp[2] * px + kp[3] * py + kv[2] * vx + kv[3] * vy)
 
-    @_njit
-    def _rhs_general(y, out, oo, n, prm, has_force, ws):
-        # n links; ws holds 13 vectors of n and the matrices D, S, M (n x n each).
-        c = prm[0:n * n].reshape((n, n))
-        beta = prm[n * n:n * n + n]
-        length = prm[n * n + n:n * n + 2 * n]
-        visc = prm[n * n + 2 * n:n * n + 3 * n]
-        o = n * n + 3 * n
-        gx, gy = prm[o], prm[o + 1]
-        kp = prm[o + 2:o + 6]
-        anchor = prm[o + 6:o + 8]
-        kv = prm[o + 8:o + 12]
-        cp, sp, phid = ws[0:n], ws[n:2 * n], ws[2 * n:3 * n]
-        nv, r, acc = ws[3 * n:4 * n], ws[4 * n:5 * n], ws[5 * n:6 * n]
-        lam, phidd, big = ws[6 * n:7 * n], ws[7 * n:8 * n], ws[8 * n:9 * n]
-        s_term, sigma, tmp = ws[9 * n:10 * n], ws[10 * n:11 * n], ws[11 * n:12 * n]
-        tmp2 = ws[12 * n:13 * n]
-        o = 13 * n
-        dm = ws[o:o + n * n].reshape((n, n))
-        sm = ws[o + n * n:o + 2 * n * n].reshape((n, n))
-        mm = ws[o + 2 * n * n:o + 3 * n * n].reshape((n, n))
-        phi = 0.0
-        pdv = 0.0
-        for i in range(n):
-            phi += y[i]
-            pdv += y[n + i]
-            cp[i] = np.cos(phi)
-            sp[i] = np.sin(phi)
-            phid[i] = pdv
-        for j in range(n):
-            for k in range(n):
-                dm[j, k] = c[j, k] * (cp[j] * cp[k] + sp[j] * sp[k])
-                sm[j, k] = c[j, k] * (sp[j] * cp[k] - cp[j] * sp[k])
-        fx, fy = _hand_force(has_force, n, length, cp, sp, phid, anchor, kp, kv)
-        for j in range(n):
-            acc_j = beta[j] * (gx * sp[j] - gy * cp[j])
-            for k in range(n):
-                acc_j += sm[j, k] * phid[k] * phid[k]
-            if has_force:
-                acc_j -= length[j] * (cp[j] * fy - sp[j] * fx)
-            nv[j] = acc_j
-        total = 0.0
-        for i in range(n - 1, -1, -1):
-            total += nv[i]
-            r[i] = y[2 * n + i] - visc[i] * y[n + i] - total
-        # M = T^T D T by reversed cumulative sums over rows, then columns.
-        for a in range(n):
-            run = 0.0
-            for b in range(n - 1, -1, -1):
-                run += dm[a, b]
-                mm[a, b] = run
-        for b in range(n):
-            run = 0.0
-            for a in range(n - 1, -1, -1):
-                run += mm[a, b]
-                mm[a, b] = run
-        # Cholesky factor (lower triangle of mm, in place), then M acc = r, M lam = psi_w.
-        for j in range(n):
-            sdiag = mm[j, j]
-            for k in range(j):
-                sdiag -= mm[j, k] * mm[j, k]
-            mm[j, j] = np.sqrt(sdiag)
-            for i in range(j + 1, n):
-                sij = mm[i, j]
-                for k in range(j):
-                    sij -= mm[i, k] * mm[j, k]
-                mm[i, j] = sij / mm[j, j]
-        for i in range(n):
-            tmp2[i] = y[4 * n + i]
-        for rhs_vec, sol in ((r, acc), (tmp2, lam)):
-            for i in range(n):
-                v = rhs_vec[i]
-                for k in range(i):
-                    v -= mm[i, k] * tmp[k]
-                tmp[i] = v / mm[i, i]
-            for i in range(n - 1, -1, -1):
-                v = tmp[i]
-                for k in range(i + 1, n):
-                    v -= mm[k, i] * sol[k]
-                sol[i] = v / mm[i, i]
-        run_a = 0.0
-        run_l = 0.0
-        for i in range(n):
-            run_a += acc[i]
-            run_l += lam[i]
-            phidd[i] = run_a
-            big[i] = run_l
-        wx = 0.0
-        wy = 0.0
-        for j in range(n):
-            wx -= big[j] * length[j] * sp[j]
-            wy += big[j] * length[j] * cp[j]
-        wkp0 = wx * kp[0] + wy * kp[2]
-        wkp1 = wx * kp[1] + wy * kp[3]
-        wkv0 = wx * kv[0] + wy * kv[2]
-        wkv1 = wx * kv[1] + wy * kv[3]
-        for k in range(n):
-            st = 0.0
-            dl = 0.0
-            sphi = 0.0
-            dphi2 = 0.0
-            for j in range(n):
-                st += sm[j, k] * big[j]
-                dl += dm[j, k] * big[j]
-                sphi += sm[k, j] * phidd[j]
-                dphi2 += dm[k, j] * phid[j] * phid[j]
-            val = (-big[k] * sphi + phidd[k] * st + big[k] * dphi2 - phid[k] * phid[k] * dl
-                   + big[k] * beta[k] * (gx * cp[k] + gy * sp[k]))
-            sg = 2.0 * phid[k] * st
-            if has_force:
-                val += (big[k] * length[k] * (cp[k] * fx + sp[k] * fy)
-                        - length[k] * ((cp[k] * wkp1 - sp[k] * wkp0)
-                                       - phid[k] * (cp[k] * wkv0 + sp[k] * wkv1)))
-                sg -= length[k] * (cp[k] * wkv1 - sp[k] * wkv0)
-            s_term[k] = val
-            sigma[k] = sg
-        run_s = 0.0
-        run_g = 0.0
-        cost = 0.0
-        for i in range(n - 1, -1, -1):
-            run_s += s_term[i]
-            run_g += sigma[i]
-            out[oo + i] = y[n + i]
-            out[oo + n + i] = acc[i]
-            out[oo + 2 * n + i] = y[5 * n + i]
-            out[oo + 3 * n + i] = run_s
-            out[oo + 4 * n + i] = -y[3 * n + i] + visc[i] * lam[i] + run_g
-            out[oo + 5 * n + i] = -lam[i]
-            cost += y[5 * n + i] * y[5 * n + i]
-        out[oo + 6 * n] = 0.5 * cost
-
     @_njit_inline
     def _rhs_any(y, out, oo, n, prm, has_force, ws):
         if n == 2:
             _rhs_two(y, out, oo, prm, has_force)
+        elif n == 3:
+            _rhs_three(y, out, oo, prm, has_force, ws)
+        else:
+            _rhs_general(y, out, oo, n, prm, has_force, ws)
+
+    @_njit_inline
+    def _rhs_hot(y, out, oo, n, prm, has_force, ws):
+        # _rhs_any with the three-link field inlined (the integrator's inner loop).
+        if n == 2:
+            _rhs_two(y, out, oo, prm, has_force)
+        elif n == 3:
+            _rhs_n_inline(y, out, oo, 3, prm, has_force, ws)
         else:
             _rhs_general(y, out, oo, n, prm, has_force, ws)
 
@@ -880,7 +925,7 @@ if numba is not None:
                         if w != 0.0:
                             for i in range(m):
                                 yt[i] += w * kk[j * m + i]
-                    _rhs_any(yt, kk, st * m, n, prm, has_force, ws)
+                    _rhs_hot(yt, kk, st * m, n, prm, has_force, ws)
                 for st in range(stages):
                     w = hb * tb[st]
                     if w != 0.0:
