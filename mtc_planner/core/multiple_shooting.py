@@ -80,9 +80,14 @@ _FD_STEP = 1.5e-8
 # Default (integrator, max_step) per backend; see the class docstring.
 _DEFAULT_MESH = {'numba': ('dop853', 0.125), 'numpy': ('rk6', 0.04)}
 # Largest product of the step and the fastest rate of the linearised arm: with DOP853 this
-# keeps the relative accuracy near 1e-6 (the paper's arm has rates of 1.5 to 10 /s, so its
-# steps are max_step; a light, viscous third link of 0.003 kg m^2 has 27 /s).
-_STEP_RATE = 1.0
+# keeps C_T within about 3e-7 and the hand path within 2e-4 mm of a fine mesh, the accuracy
+# of the paper's arm at max_step (its rates are 1.5 to 10 /s, so its steps are max_step; a
+# light, viscous third link of 0.003 kg m^2 has 22 /s: 12 steps for 1 s instead of 23 at 1).
+_STEP_RATE = 2.0
+# Largest product of a shooting segment's duration and that rate (the costate grows as
+# exp(rate t) across a segment, which the Newton iteration's linearisation must follow):
+# with the numba backend's default, segments of at most two steps within it.
+_SEGMENT_RATE = 2.0
 # Central-difference step of that linearisation (rad, rad/s).
 _RATE_FD_STEP = 1e-6
 # Contraction ||simplified correction|| / ||step|| below which the Jacobian is kept for the
@@ -299,7 +304,8 @@ class MultipleShooting:
     steps_per_segment : int or None
         Steps per shooting segment; None picks 1 for the numpy backend (all segments then
         advance together, one vectorised step, so the cost is the number of stages: RK6's 7
-        against DOP853's 12) and 2 for numba (whose cost is the number of steps).
+        against DOP853's 12) and for numba 2, or 1 when two steps would make a segment
+        longer than 2 / (fastest rate) (numba's cost is the number of steps, not segments).
     backend : {'auto', 'numba', 'numpy'}
         Kernel implementation (:func:`~mtc_planner.core.hamiltonian.make_kernels`).
     reference : {'joint', 'hand'}
@@ -369,9 +375,8 @@ class MultipleShooting:
         self.max_step = float(default_step if max_step is None else max_step)
         self.min_steps = int(min_steps)
         self.reference_kind = reference
-        if steps_per_segment is None:
-            steps_per_segment = 1 if self.kernels.backend == 'numpy' else 2
-        self.steps_per_segment = int(steps_per_segment)
+        # None: resolved with the mesh (_setup).
+        self.steps_per_segment = None if steps_per_segment is None else int(steps_per_segment)
         self.fd_step, self.min_damping, self.max_shrink = _FD_STEP, _MIN_DAMPING, \
             _MAX_PHASE_SHRINK
         # Keeping the Jacobian saves the sensitivities' rows (numba) and the condensing of
@@ -384,11 +389,18 @@ class MultipleShooting:
         prob, n = self.problem, self.problem.n
         ref = reference_trajectory(prob, self.reference_kind)
         bounds = np.concatenate([[0.0], ref.via_times, [prob.duration]])
-        step = min(self.max_step, _STEP_RATE / self._rate())
+        rate = self._rate()
+        step = min(self.max_step, _STEP_RATE / rate)
         edges = bounds.tolist()
         phase_steps = [max(self.min_steps, math.ceil((b - a) / step - 1e-9))
                        for a, b in zip(edges[:-1], edges[1:])]
-        lay = Layout.build(n, phase_steps, self.steps_per_segment, prob.free_goal)
+        per_segment = self.steps_per_segment
+        if per_segment is None:
+            longest = max((b - a) / m for a, b, m in zip(edges[:-1], edges[1:], phase_steps))
+            per_segment = 1 if self.kernels.backend == 'numpy' else int(
+                min(2, max(1, math.floor(_SEGMENT_RATE / (longest * rate) + 1e-9))))
+        self.segment_steps = per_segment
+        lay = Layout.build(n, phase_steps, per_segment, prob.free_goal)
         self.layout, self.reference = lay, ref
         guess, first_row = costate_on_mesh(prob, ref, self.kernels, bounds, lay.phase_steps)
         # Variable-group scales from the guess over the whole movement (joint angles: 1 rad).
