@@ -66,39 +66,53 @@ if AVAILABLE:
                 hess[i, j] = tail_w[max(i, j)]
 
     @_njit
-    def _solve_small(a, b, x):
-        # Gaussian elimination with partial pivoting; returns False if singular.
-        size = b.size
-        mat = a.copy()
-        rhs = b.copy()
+    def _lu_factor(a, piv):
+        # In-place LU factorisation with partial pivoting; returns False if singular.
+        size = a.shape[0]
         for col in range(size):
-            piv = col
-            best = abs(mat[col, col])
+            p = col
+            best = abs(a[col, col])
             for r in range(col + 1, size):
-                if abs(mat[r, col]) > best:
-                    best = abs(mat[r, col])
-                    piv = r
+                if abs(a[r, col]) > best:
+                    best = abs(a[r, col])
+                    p = r
             if best == 0.0 or not np.isfinite(best):
                 return False
-            if piv != col:
+            piv[col] = p
+            if p != col:
                 for c in range(size):
-                    tmp = mat[col, c]
-                    mat[col, c] = mat[piv, c]
-                    mat[piv, c] = tmp
-                tmp = rhs[col]
-                rhs[col] = rhs[piv]
-                rhs[piv] = tmp
+                    tmp = a[col, c]
+                    a[col, c] = a[p, c]
+                    a[p, c] = tmp
             for r in range(col + 1, size):
-                f = mat[r, col] / mat[col, col]
+                f = a[r, col] / a[col, col]
+                a[r, col] = f
                 if f != 0.0:
-                    for c in range(col, size):
-                        mat[r, c] -= f * mat[col, c]
-                    rhs[r] -= f * rhs[col]
+                    for c in range(col + 1, size):
+                        a[r, c] -= f * a[col, c]
+        return True
+
+    @_njit
+    def _lu_solve(lu, piv, b, x):
+        # Solve with a factorisation of _lu_factor; returns False on a non-finite solution.
+        size = b.size
+        for i in range(size):
+            x[i] = b[i]
+        # The factorisation swapped whole rows (multipliers too): all swaps first.
+        for col in range(size):
+            p = piv[col]
+            if p != col:
+                tmp = x[col]
+                x[col] = x[p]
+                x[p] = tmp
+        for col in range(size):
+            for r in range(col + 1, size):
+                x[r] -= lu[r, col] * x[col]
         for r in range(size - 1, -1, -1):
-            v = rhs[r]
+            v = x[r]
             for c in range(r + 1, size):
-                v -= mat[r, c] * x[c]
-            x[r] = v / mat[r, r]
+                v -= lu[r, c] * x[c]
+            x[r] = v / lu[r, r]
         for r in range(size):
             if not np.isfinite(x[r]):
                 return False
@@ -275,13 +289,16 @@ if AVAILABLE:
         out[1] = biggest
 
     @_njit
-    def _newton_step(w, n, P, K, seg_phase, phase_steps, via_node, length, starts, y_end,
-                     sens, sens_h, jump_hess, defects, terminal, via_rows, step, free,
-                     term_jac):
-        # Condensed Newton step from the Jacobian (starts, y_end, sens, sens_h, jump_hess,
-        # term_jac at w) and the residuals (defects, terminal, via_rows, possibly of a trial
-        # point). Unknowns dz = (dpsi0, (dnu_v, dt_v) per via point, dmu if free); rows: the
-        # terminal conditions, then three per via point.
+    def _condense(w, n, P, K, seg_phase, phase_steps, via_node, length, starts, y_end, sens,
+                  sens_h, jump_hess, free, term_jac, amaps, lu, piv, via_lin):
+        # The residual-independent part of the condensed Newton system at the Jacobian's
+        # point (starts, y_end, sens, sens_h, jump_hess, term_jac at w): the node
+        # corrections' dependence A_k on dz = (dpsi0, (dnu_v, dt_v) per via point, dmu if
+        # free), amaps (K, 6n, nz); the reduced matrix, factorised (lu, piv; rows: the
+        # terminal conditions, then three per via point); per via point J (2n), J^T nu (n)
+        # and (d(J^T nu)/dq) theta_dot (n) at its node, via_lin (P, 4n). Returns False if
+        # the reduced matrix is singular. Computed once per Jacobian: a correction for new
+        # residuals is then a recursion of vectors (_correction).
         m = 6 * n
         nfree = 2 if free else 0
         nz = 3 * n + 3 * P + nfree
@@ -291,12 +308,12 @@ if AVAILABLE:
             col = 3 * n + 3 * v + 2
             dh[v, col] += 1.0 / phase_steps[v]
             dh[v + 1, col] -= 1.0 / phase_steps[v + 1]
-        amaps = np.zeros((K, m, nz))
-        bmaps = np.zeros((K, m))
+        for a in range(m):
+            for c in range(nz):
+                amaps[0, a, c] = 0.0
         for i in range(3 * n):
             amaps[0, 3 * n + i, i] = 1.0
         a_end = np.zeros((m, nz))
-        b_end = np.zeros(m)
         is_via = np.full(K + 1, -1, dtype=np.int64)
         for v in range(P):
             is_via[via_node[v]] = v
@@ -304,14 +321,10 @@ if AVAILABLE:
         jac = np.empty((2, n))
         tmp_row = np.empty(nz)
         for k in range(K):
-            # a_end = sens_k amaps_k (+ sens_h_k dh_p), b_end = sens_k bmaps_k; explicit loops
-            # (numba compiles them far faster than array expressions).
+            # a_end = sens_k amaps_k (+ sens_h_k dh_p); explicit loops (numba compiles them
+            # far faster than array expressions).
             p = seg_phase[k]
             for a in range(m):
-                sb = 0.0
-                for j in range(m):
-                    sb += sens[k, a, j] * bmaps[k, j]
-                b_end[a] = sb
                 for c in range(nz):
                     sa = 0.0
                     for j in range(m):
@@ -324,9 +337,6 @@ if AVAILABLE:
             v = is_via[k + 1]
             if v >= 0:
                 for i in range(n):
-                    add_b = 0.0
-                    for j in range(n):
-                        add_b += jump_hess[v, i, j] * b_end[j]
                     for c in range(nz):
                         add = 0.0
                         for j in range(n):
@@ -334,7 +344,6 @@ if AVAILABLE:
                         tmp_row[c] = add
                     for c in range(nz):
                         a_end[3 * n + i, c] += tmp_row[c]
-                    b_end[3 * n + i] += add_b
                 _kinematics(y_end[k, 0:n], length, n, pos, jac)
                 for i in range(n):
                     a_end[3 * n + i, 3 * n + 3 * v] += jac[0, i]
@@ -342,26 +351,22 @@ if AVAILABLE:
             for a in range(m):
                 for c in range(nz):
                     amaps[k + 1, a, c] = a_end[a, c]
-                bmaps[k + 1, a] = b_end[a] + defects[k, a]
-        mat = np.zeros((nz, nz))
-        rhs = np.zeros(nz)
+        for i in range(nz):
+            for c in range(nz):
+                lu[i, c] = 0.0
         if free:
             for i in range(nt):
-                acc = terminal[i]
                 for j in range(m):
                     d = term_jac[i, j]
                     if d != 0.0:
-                        acc += d * b_end[j]
                         for c in range(nz):
-                            mat[i, c] += d * a_end[j, c]
+                            lu[i, c] += d * a_end[j, c]
                 for c in range(nfree):
-                    mat[i, 3 * n + 3 * P + c] += term_jac[i, m + c]
-                rhs[i] = -acc
+                    lu[i, 3 * n + 3 * P + c] += term_jac[i, m + c]
         else:
             for i in range(3 * n):
                 for c in range(nz):
-                    mat[i, c] = a_end[i, c]
-                rhs[i] = -(terminal[i] + b_end[i])
+                    lu[i, c] = a_end[i, c]
         jt_nu = np.empty(n)
         hess = np.empty((n, n))
         for v in range(P):
@@ -372,10 +377,14 @@ if AVAILABLE:
             _kinematics(q, length, n, pos, jac)
             _jt_nu_hessian(q, nu, length, n, jt_nu, hess)
             row = nt + 3 * v
-            hqd = np.zeros(n)
             for i in range(n):
+                hqd = 0.0
                 for j in range(n):
-                    hqd[i] += hess[i, j] * qd[j]
+                    hqd += hess[i, j] * qd[j]
+                via_lin[v, i] = jac[0, i]
+                via_lin[v, n + i] = jac[1, i]
+                via_lin[v, 2 * n + i] = jt_nu[i]
+                via_lin[v, 3 * n + i] = hqd
             for c in range(nz):
                 s0 = 0.0
                 s1 = 0.0
@@ -383,28 +392,78 @@ if AVAILABLE:
                 for i in range(n):
                     s0 += jac[0, i] * amaps[k, i, c]
                     s1 += jac[1, i] * amaps[k, i, c]
-                    s2 += hqd[i] * amaps[k, i, c] + jt_nu[i] * amaps[k, n + i, c]
-                mat[row, c] = s0
-                mat[row + 1, c] = s1
-                mat[row + 2, c] = s2
+                    s2 += via_lin[v, 3 * n + i] * amaps[k, i, c] + jt_nu[i] * amaps[k, n + i, c]
+                lu[row, c] = s0
+                lu[row + 1, c] = s1
+                lu[row + 2, c] = s2
             vx = 0.0
             vy = 0.0
+            for i in range(n):
+                vx += jac[0, i] * qd[i]
+                vy += jac[1, i] * qd[i]
+            lu[row + 2, 3 * n + 3 * v] += vx
+            lu[row + 2, 3 * n + 3 * v + 1] += vy
+        return _lu_factor(lu, piv)
+
+    @_njit
+    def _correction(n, P, K, via_node, sens, jump_hess, free, term_jac, amaps, lu, piv,
+                    via_lin, defects, terminal, via_rows, step):
+        # The condensed Newton correction for the residuals (defects, terminal, via_rows,
+        # possibly of a trial point) with the Jacobian condensed by _condense. The residual
+        # part b_k of the node corrections dY_k = A_k dz + b_k: b_0 = 0, b_k+1 = G_k b_k +
+        # d_k, G_k the segment sensitivity with the via jumps' linearisation.
+        m = 6 * n
+        nfree = 2 if free else 0
+        nz = 3 * n + 3 * P + nfree
+        nt = 3 * n + nfree
+        bmaps = np.zeros((K, m))
+        b_end = np.empty(m)
+        is_via = np.full(K + 1, -1, dtype=np.int64)
+        for v in range(P):
+            is_via[via_node[v]] = v
+        for k in range(K):
+            for a in range(m):
+                sb = 0.0
+                for j in range(m):
+                    sb += sens[k, a, j] * bmaps[k, j]
+                b_end[a] = sb
+            if k == K - 1:
+                break
+            v = is_via[k + 1]
+            if v >= 0:
+                for i in range(n):
+                    add_b = 0.0
+                    for j in range(n):
+                        add_b += jump_hess[v, i, j] * b_end[j]
+                    b_end[3 * n + i] += add_b
+            for a in range(m):
+                bmaps[k + 1, a] = b_end[a] + defects[k, a]
+        rhs = np.zeros(nz)
+        if free:
+            for i in range(nt):
+                acc = terminal[i]
+                for j in range(m):
+                    acc += term_jac[i, j] * b_end[j]
+                rhs[i] = -acc
+        else:
+            for i in range(3 * n):
+                rhs[i] = -(terminal[i] + b_end[i])
+        for v in range(P):
+            k = via_node[v]
+            row = nt + 3 * v
             b0 = 0.0
             b1 = 0.0
             b2 = 0.0
             for i in range(n):
-                vx += jac[0, i] * qd[i]
-                vy += jac[1, i] * qd[i]
-                b0 += jac[0, i] * bmaps[k, i]
-                b1 += jac[1, i] * bmaps[k, i]
-                b2 += hqd[i] * bmaps[k, i] + jt_nu[i] * bmaps[k, n + i]
-            mat[row + 2, 3 * n + 3 * v] += vx
-            mat[row + 2, 3 * n + 3 * v + 1] += vy
+                b0 += via_lin[v, i] * bmaps[k, i]
+                b1 += via_lin[v, n + i] * bmaps[k, i]
+                b2 += via_lin[v, 3 * n + i] * bmaps[k, i] + via_lin[v, 2 * n + i] * bmaps[
+                    k, n + i]
             rhs[row] = -(via_rows[v, 0] + b0)
             rhs[row + 1] = -(via_rows[v, 1] + b1)
             rhs[row + 2] = -(via_rows[v, 2] + b2)
         zsol = np.empty(nz)
-        if not _solve_small(mat, rhs, zsol):
+        if not _lu_solve(lu, piv, rhs, zsol):
             return False
         for i in range(3 * n):
             step[i] = zsol[i]
@@ -435,13 +494,17 @@ if AVAILABLE:
                   fd_step, tol, maxiter, min_damping, max_shrink, theta_reuse, history,
                   y_end_out, free, goal, term_scale):
         # Returns (status, nit, nrhs); w is updated in place, history[i] = (residual, lam).
-        # Workspaces: j_* the point where the Jacobian in use was evaluated (w_j), r_* the
-        # residuals at the current iterate w, t_* a trial point.
+        # Workspaces: j_* the Jacobian in use and its condensing, evaluated at the iterate
+        # w_j (fresh when w_j is the current iterate), r_* the current iterate's end
+        # states, t_* a trial point. Trial points are integrated without sensitivities (a
+        # twentieth of the rows for three links); the Jacobian is refreshed at an accepted
+        # point only when the kept one contracts slowly (theta >= theta_reuse) or fails.
         m = 6 * n
         nn = m + 1
         size = w.size
         kd = max(K - 1, 1)
         pv = max(P, 1)
+        nz = 3 * n + 3 * P + (2 if free else 0)
         j_starts = np.empty((K, nn))
         j_end = np.empty((K, nn))
         j_sens = np.zeros((K, m, m))
@@ -450,18 +513,18 @@ if AVAILABLE:
         nt = term_scale.size
         j_term = np.zeros(nt)
         j_tjac = np.zeros((nt, m + 2))
-        t_tjac = np.zeros((nt, m + 2))
         j_via = np.zeros((pv, 3))
         j_hess = np.zeros((pv, n, n))
-        w_j = w.copy()
-        r_def = np.zeros((kd, m))
-        r_term = np.zeros(nt)
-        r_via = np.zeros((pv, 3))
+        j_amaps = np.zeros((K, m, nz))
+        j_lu = np.zeros((nz, nz))
+        j_piv = np.zeros(nz, dtype=np.int64)
+        j_vlin = np.zeros((pv, 4 * n))
         r_end = np.empty((K, nn))
         t_starts = np.empty((K, nn))
         t_end = np.empty((K, nn))
-        t_sens = np.zeros((K, m, m))
-        t_sens_h = np.zeros((K, m))
+        t_sens = np.zeros((1, 1, 1))
+        t_sens_h = np.zeros((1, 1))
+        t_tjac = np.zeros((1, 1))
         t_def = np.zeros((kd, m))
         t_term = np.zeros(nt)
         t_via = np.zeros((pv, 3))
@@ -476,9 +539,6 @@ if AVAILABLE:
                   xf, via, duration, scale, via_scale, length, ta, tb, prm, has_force, fd_step,
                   j_starts, j_end, j_sens, j_sens_h, j_def, j_term, j_via, j_hess, cur,
                   free, goal, term_scale, j_tjac)
-        r_def[:, :] = j_def
-        r_term[:] = j_term
-        r_via[:, :] = j_via
         r_end[:, :] = j_end
         history[0, 0] = cur[1]
         history[0, 1] = 0.0
@@ -487,12 +547,14 @@ if AVAILABLE:
         nit = 0
         if not np.isfinite(cur[0]):
             status = 4
-        elif not _newton_step(w, n, P, K, seg_phase, phase_steps, via_node, length, j_starts,
-                              j_end, j_sens, j_sens_h, j_hess, j_def, j_term, j_via, step,
-                              free, j_tjac):
+        elif not (_condense(w, n, P, K, seg_phase, phase_steps, via_node, length, j_starts,
+                            j_end, j_sens, j_sens_h, j_hess, free, j_tjac, j_amaps, j_lu,
+                            j_piv, j_vlin)
+                  and _correction(n, P, K, via_node, j_sens, j_hess, free, j_tjac, j_amaps,
+                                  j_lu, j_piv, j_vlin, j_def, j_term, j_via, step)):
             status = 3
+        fresh = True
         lam = 1.0
-        theta = np.inf
         while status == 1 and cur[1] > tol and nit < maxiter:
             nit += 1
             norm_step = _rms(step, uscale)
@@ -508,24 +570,22 @@ if AVAILABLE:
                         lam = min(lam, max_shrink * (t_v - prev_t) / -ddur)
                     prev_t = t_v
                     prev_d = d_v
-            reuse = theta < theta_reuse
             reduced = False
-            with_jac = False
+            theta = np.inf
             mu = 0.0
             while True:
                 for i in range(size):
                     trial[i] = w[i] + lam * step[i]
-                with_jac = (not reuse) and lam == 1.0
                 tri[2] = 0.0
-                _evaluate(trial, with_jac, n, P, K, seg_phase, seg_steps, seg_first,
+                _evaluate(trial, False, n, P, K, seg_phase, seg_steps, seg_first,
                           phase_steps, via_node, x0, xf, via, duration, scale, via_scale,
                           length, ta, tb, prm, has_force, fd_step, t_starts, t_end, t_sens,
                           t_sens_h, t_def, t_term, t_via, t_hess, tri, free, goal,
                           term_scale, t_tjac)
                 nrhs += tri[2]
-                ok = np.isfinite(tri[0]) and _newton_step(
-                    w_j, n, P, K, seg_phase, phase_steps, via_node, length, j_starts, j_end,
-                    j_sens, j_sens_h, j_hess, t_def, t_term, t_via, simple, free, j_tjac)
+                ok = np.isfinite(tri[0]) and _correction(
+                    n, P, K, via_node, j_sens, j_hess, free, j_tjac, j_amaps, j_lu, j_piv,
+                    j_vlin, t_def, t_term, t_via, simple)
                 if ok:
                     theta = _rms(simple, uscale) / norm_step
                     for i in range(size):
@@ -535,7 +595,7 @@ if AVAILABLE:
                     theta = np.inf
                     mu = 0.25 * lam
                 if theta >= 1.0 - lam / 4.0 and tri[1] > tol:
-                    if reuse:
+                    if not fresh:
                         break
                     lam = min(mu, 0.5 * lam)
                     reduced = True
@@ -547,24 +607,25 @@ if AVAILABLE:
                     reduced = True
                     continue
                 break
-            if reuse and theta >= 1.0 - lam / 4.0 and tri[1] > tol:
-                # The kept Jacobian no longer contracts: evaluate a fresh one and retry.
+            if (not fresh) and theta >= 1.0 - lam / 4.0 and tri[1] > tol:
+                # The kept Jacobian no longer contracts: evaluate a fresh one and retry (the
+                # same iteration: nothing was accepted).
+                nit -= 1
                 cur[2] = 0.0
                 _evaluate(w, True, n, P, K, seg_phase, seg_steps, seg_first, phase_steps,
                           via_node, x0, xf, via, duration, scale, via_scale, length, ta, tb,
                           prm, has_force, fd_step, j_starts, j_end, j_sens, j_sens_h, j_def,
                           j_term, j_via, j_hess, cur, free, goal, term_scale, j_tjac)
                 nrhs += cur[2]
-                w_j[:] = w
-                r_def[:, :] = j_def
-                r_term[:] = j_term
-                r_via[:, :] = j_via
                 r_end[:, :] = j_end
-                theta = np.inf
+                fresh = True
                 lam = 1.0
-                if not _newton_step(w, n, P, K, seg_phase, phase_steps, via_node, length,
-                                    j_starts, j_end, j_sens, j_sens_h, j_hess, j_def, j_term,
-                                    j_via, step, free, j_tjac):
+                if not (_condense(w, n, P, K, seg_phase, phase_steps, via_node, length,
+                                  j_starts, j_end, j_sens, j_sens_h, j_hess, free, j_tjac,
+                                  j_amaps, j_lu, j_piv, j_vlin)
+                        and _correction(n, P, K, via_node, j_sens, j_hess, free, j_tjac,
+                                        j_amaps, j_lu, j_piv, j_vlin, j_def, j_term, j_via,
+                                        step)):
                     status = 3
                     break
                 continue
@@ -575,39 +636,29 @@ if AVAILABLE:
                 w[i] = trial[i]
             cur[0] = tri[0]
             cur[1] = tri[1]
-            r_def[:, :] = t_def
-            r_term[:] = t_term
-            r_via[:, :] = t_via
             r_end[:, :] = t_end
             history[nit, 0] = cur[1]
             history[nit, 1] = lam
             if cur[1] <= tol:
                 break
-            if (not with_jac) and theta < theta_reuse and lam == 1.0:
+            if theta < theta_reuse and lam == 1.0:
                 for i in range(size):
                     step[i] = simple[i]          # keep the Jacobian
+                fresh = False
                 continue
-            if with_jac:
-                j_starts[:, :] = t_starts
-                j_end[:, :] = t_end
-                j_sens[:, :, :] = t_sens
-                j_sens_h[:, :] = t_sens_h
-                j_def[:, :] = t_def
-                j_term[:] = t_term
-                j_via[:, :] = t_via
-                j_hess[:, :, :] = t_hess
-                j_tjac[:, :] = t_tjac
-            else:
-                cur[2] = 0.0
-                _evaluate(w, True, n, P, K, seg_phase, seg_steps, seg_first, phase_steps,
-                          via_node, x0, xf, via, duration, scale, via_scale, length, ta, tb,
-                          prm, has_force, fd_step, j_starts, j_end, j_sens, j_sens_h, j_def,
-                          j_term, j_via, j_hess, cur, free, goal, term_scale, j_tjac)
-                nrhs += cur[2]
-            w_j[:] = w
-            if not _newton_step(w, n, P, K, seg_phase, phase_steps, via_node, length,
-                                j_starts, j_end, j_sens, j_sens_h, j_hess, j_def, j_term,
-                                j_via, work, free, j_tjac):
+            cur[2] = 0.0
+            _evaluate(w, True, n, P, K, seg_phase, seg_steps, seg_first, phase_steps,
+                      via_node, x0, xf, via, duration, scale, via_scale, length, ta, tb,
+                      prm, has_force, fd_step, j_starts, j_end, j_sens, j_sens_h, j_def,
+                      j_term, j_via, j_hess, cur, free, goal, term_scale, j_tjac)
+            nrhs += cur[2]
+            fresh = True
+            if not (_condense(w, n, P, K, seg_phase, phase_steps, via_node, length,
+                              j_starts, j_end, j_sens, j_sens_h, j_hess, free, j_tjac,
+                              j_amaps, j_lu, j_piv, j_vlin)
+                    and _correction(n, P, K, via_node, j_sens, j_hess, free, j_tjac,
+                                    j_amaps, j_lu, j_piv, j_vlin, j_def, j_term, j_via,
+                                    work)):
                 status = 3
                 break
             # Deuflhard's prediction of the next damping factor.
