@@ -4,10 +4,16 @@
 The Newton iteration of :mod:`~mtc_planner.core.multiple_shooting`, compiled with numba.
 
 The same algorithm as :meth:`MultipleShooting.solve` with the numpy backend (batch
-integration of the segments and their forward-difference sensitivities, condensed Newton
-step, Deuflhard's error-oriented damping), written as one numba function so that the
-numba backend pays no Python overhead per iteration. The tests check the two against each
-other (:func:`test_core_mtc_solvers.test_numba_and_numpy_backends_agree`).
+integration of the segments and their forward-difference sensitivities, exact Newton step,
+Deuflhard's error-oriented damping), written as one numba function so that the numba
+backend pays no Python overhead per iteration. Three differences, all for speed or
+conditioning: the Newton system of a movement without via points is factorised whole
+(banded LU, :func:`_band_factor`) instead of condensed; the factorisation is computed once
+per Jacobian; and trial points are integrated without sensitivities, the Jacobian being
+evaluated after a point is accepted if the kept one contracted slowly (with numpy a batch
+costs its fixed overhead whatever its rows, so the numpy iteration integrates a full trial
+step with its sensitivities). The tests check the two against each other
+(:func:`test_core_mtc_solvers.test_numba_and_numpy_backends_agree`).
 
 Layout of the unknowns and residuals: see :class:`~mtc_planner.core.multiple_shooting.Layout`.
 """
@@ -481,6 +487,127 @@ if AVAILABLE:
         return True
 
     @_njit
+    def _band_put(ab, kv, i, j, value):
+        # A[i, j] in LAPACK's band storage with room for the pivoting's fill (kv = kl + ku).
+        ab[kv + i - j, j] = value
+
+    @_njit
+    def _band_factor(n, K, sens, free, term_jac, ab, piv, kl, ku):
+        # The full Newton matrix of a movement without via points, unknowns and rows in the
+        # order of w: psi0, Y_1 .. Y_K-1, mu; rows the defects, then the terminal
+        # conditions. Block bidiagonal, so banded (kl = 9n, ku = 3n + 2), and factorised by
+        # banded LU with partial pivoting (LAPACK's dgbtf2): unlike the condensed system,
+        # whose matrix is the product of all segment sensitivities (exp(rate t_f): 1e25 for
+        # the four-link arm's 58 /s), its conditioning is that of one segment's.
+        m = 6 * n
+        nf = 2 if free else 0
+        size = 3 * n + m * (K - 1) + nf
+        nt = 3 * n + nf
+        kv = kl + ku
+        for r in range(ab.shape[0]):
+            for c in range(size):
+                ab[r, c] = 0.0
+        for k in range(K - 1):
+            row = m * k
+            first = 3 * n if k == 0 else 0
+            col = 0 if k == 0 else 3 * n + m * (k - 1)
+            for a in range(m):
+                for b in range(first, m):
+                    _band_put(ab, kv, row + a, col + b - first, sens[k, a, b])
+                _band_put(ab, kv, row + a, 3 * n + m * k + a, -1.0)
+        row = m * (K - 1)
+        first = 3 * n if K == 1 else 0
+        col = 0 if K == 1 else 3 * n + m * (K - 2)
+        for i in range(nt):
+            for b in range(first, m):
+                acc = 0.0
+                if free:
+                    for j in range(m):
+                        acc += term_jac[i, j] * sens[K - 1, j, b]
+                else:
+                    acc = sens[K - 1, i, b]
+                _band_put(ab, kv, row + i, col + b - first, acc)
+            for c in range(nf):
+                _band_put(ab, kv, row + i, size - nf + c, term_jac[i, m + c])
+        ju = 0
+        for j in range(size):
+            km = min(kl, size - 1 - j)
+            jp = 0
+            best = abs(ab[kv, j])
+            for t in range(1, km + 1):
+                if abs(ab[kv + t, j]) > best:
+                    best = abs(ab[kv + t, j])
+                    jp = t
+            piv[j] = j + jp
+            if best == 0.0 or not np.isfinite(best):
+                return False
+            ju = max(ju, min(j + ku + jp, size - 1))
+            if jp != 0:
+                for c in range(j, ju + 1):
+                    tmp = ab[kv + jp - (c - j), c]
+                    ab[kv + jp - (c - j), c] = ab[kv - (c - j), c]
+                    ab[kv - (c - j), c] = tmp
+            inv = 1.0 / ab[kv, j]
+            for t in range(1, km + 1):
+                ab[kv + t, j] *= inv
+            for c in range(j + 1, ju + 1):
+                u = ab[kv - (c - j), c]
+                if u != 0.0:
+                    for t in range(1, km + 1):
+                        ab[kv + t - (c - j), c] -= ab[kv + t, j] * u
+        return True
+
+    @_njit
+    def _band_correction(n, K, free, ab, piv, kl, ku, defects, terminal, step):
+        # The Newton correction -A^-1 F with A factorised by _band_factor (dgbtrs).
+        m = 6 * n
+        nf = 2 if free else 0
+        size = 3 * n + m * (K - 1) + nf
+        kv = kl + ku
+        for k in range(K - 1):
+            for a in range(m):
+                step[m * k + a] = -defects[k, a]
+        for i in range(3 * n + nf):
+            step[m * (K - 1) + i] = -terminal[i]
+        for j in range(size - 1):
+            km = min(kl, size - 1 - j)
+            p = piv[j]
+            if p != j:
+                tmp = step[p]
+                step[p] = step[j]
+                step[j] = tmp
+            for t in range(1, km + 1):
+                step[j + t] -= ab[kv + t, j] * step[j]
+        for j in range(size - 1, -1, -1):
+            step[j] /= ab[kv, j]
+            for i in range(max(0, j - kv), j):
+                step[i] -= ab[kv + i - j, j] * step[j]
+        for j in range(size):
+            if not np.isfinite(step[j]):
+                return False
+        return True
+
+    @_njit
+    def _factorise(w, n, P, K, seg_phase, phase_steps, via_node, length, starts, y_end, sens,
+                   sens_h, jump_hess, free, term_jac, amaps, lu, piv, via_lin, ab, bpiv, kl,
+                   ku):
+        # The Jacobian's factorisation: banded for movements without via points, else
+        # condensed (the via times and multipliers couple every node).
+        if P == 0:
+            return _band_factor(n, K, sens, free, term_jac, ab, bpiv, kl, ku)
+        return _condense(w, n, P, K, seg_phase, phase_steps, via_node, length, starts, y_end,
+                         sens, sens_h, jump_hess, free, term_jac, amaps, lu, piv, via_lin)
+
+    @_njit
+    def _correct(n, P, K, via_node, sens, jump_hess, free, term_jac, amaps, lu, piv, via_lin,
+                 ab, bpiv, kl, ku, defects, terminal, via_rows, step):
+        # The Newton correction for the residuals (defects, terminal, via_rows).
+        if P == 0:
+            return _band_correction(n, K, free, ab, bpiv, kl, ku, defects, terminal, step)
+        return _correction(n, P, K, via_node, sens, jump_hess, free, term_jac, amaps, lu, piv,
+                           via_lin, defects, terminal, via_rows, step)
+
+    @_njit
     def _rms(x, scale):
         total = 0.0
         for i in range(x.size):
@@ -519,6 +646,10 @@ if AVAILABLE:
         j_lu = np.zeros((nz, nz))
         j_piv = np.zeros(nz, dtype=np.int64)
         j_vlin = np.zeros((pv, 4 * n))
+        kl = 9 * n
+        ku = 3 * n + 2
+        j_ab = np.zeros((2 * kl + ku + 1, size if P == 0 else 1))
+        j_bpiv = np.zeros(size, dtype=np.int64)
         r_end = np.empty((K, nn))
         t_starts = np.empty((K, nn))
         t_end = np.empty((K, nn))
@@ -547,11 +678,12 @@ if AVAILABLE:
         nit = 0
         if not np.isfinite(cur[0]):
             status = 4
-        elif not (_condense(w, n, P, K, seg_phase, phase_steps, via_node, length, j_starts,
-                            j_end, j_sens, j_sens_h, j_hess, free, j_tjac, j_amaps, j_lu,
-                            j_piv, j_vlin)
-                  and _correction(n, P, K, via_node, j_sens, j_hess, free, j_tjac, j_amaps,
-                                  j_lu, j_piv, j_vlin, j_def, j_term, j_via, step)):
+        elif not (_factorise(w, n, P, K, seg_phase, phase_steps, via_node, length, j_starts,
+                             j_end, j_sens, j_sens_h, j_hess, free, j_tjac, j_amaps, j_lu,
+                             j_piv, j_vlin, j_ab, j_bpiv, kl, ku)
+                  and _correct(n, P, K, via_node, j_sens, j_hess, free, j_tjac, j_amaps,
+                               j_lu, j_piv, j_vlin, j_ab, j_bpiv, kl, ku, j_def, j_term,
+                               j_via, step)):
             status = 3
         fresh = True
         lam = 1.0
@@ -583,9 +715,9 @@ if AVAILABLE:
                           t_sens_h, t_def, t_term, t_via, t_hess, tri, free, goal,
                           term_scale, t_tjac)
                 nrhs += tri[2]
-                ok = np.isfinite(tri[0]) and _correction(
+                ok = np.isfinite(tri[0]) and _correct(
                     n, P, K, via_node, j_sens, j_hess, free, j_tjac, j_amaps, j_lu, j_piv,
-                    j_vlin, t_def, t_term, t_via, simple)
+                    j_vlin, j_ab, j_bpiv, kl, ku, t_def, t_term, t_via, simple)
                 if ok:
                     theta = _rms(simple, uscale) / norm_step
                     for i in range(size):
@@ -620,12 +752,12 @@ if AVAILABLE:
                 r_end[:, :] = j_end
                 fresh = True
                 lam = 1.0
-                if not (_condense(w, n, P, K, seg_phase, phase_steps, via_node, length,
-                                  j_starts, j_end, j_sens, j_sens_h, j_hess, free, j_tjac,
-                                  j_amaps, j_lu, j_piv, j_vlin)
-                        and _correction(n, P, K, via_node, j_sens, j_hess, free, j_tjac,
-                                        j_amaps, j_lu, j_piv, j_vlin, j_def, j_term, j_via,
-                                        step)):
+                if not (_factorise(w, n, P, K, seg_phase, phase_steps, via_node, length,
+                                   j_starts, j_end, j_sens, j_sens_h, j_hess, free, j_tjac,
+                                   j_amaps, j_lu, j_piv, j_vlin, j_ab, j_bpiv, kl, ku)
+                        and _correct(n, P, K, via_node, j_sens, j_hess, free, j_tjac,
+                                     j_amaps, j_lu, j_piv, j_vlin, j_ab, j_bpiv, kl, ku,
+                                     j_def, j_term, j_via, step)):
                     status = 3
                     break
                 continue
@@ -653,12 +785,12 @@ if AVAILABLE:
                       j_term, j_via, j_hess, cur, free, goal, term_scale, j_tjac)
             nrhs += cur[2]
             fresh = True
-            if not (_condense(w, n, P, K, seg_phase, phase_steps, via_node, length,
-                              j_starts, j_end, j_sens, j_sens_h, j_hess, free, j_tjac,
-                              j_amaps, j_lu, j_piv, j_vlin)
-                    and _correction(n, P, K, via_node, j_sens, j_hess, free, j_tjac,
-                                    j_amaps, j_lu, j_piv, j_vlin, j_def, j_term, j_via,
-                                    work)):
+            if not (_factorise(w, n, P, K, seg_phase, phase_steps, via_node, length,
+                               j_starts, j_end, j_sens, j_sens_h, j_hess, free, j_tjac,
+                               j_amaps, j_lu, j_piv, j_vlin, j_ab, j_bpiv, kl, ku)
+                    and _correct(n, P, K, via_node, j_sens, j_hess, free, j_tjac,
+                                 j_amaps, j_lu, j_piv, j_vlin, j_ab, j_bpiv, kl, ku, j_def,
+                                 j_term, j_via, work)):
                 status = 3
                 break
             # Deuflhard's prediction of the next damping factor.

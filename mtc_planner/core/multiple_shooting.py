@@ -8,8 +8,9 @@ multiple shooting with a globalised Newton method:
 
 * **Mesh.** The movement is cut into phases at the via points; each phase takes a fixed
   number of steps of an explicit Runge-Kutta scheme (eighth-order DOP853 by default, a few
-  steps per 0.5 s) whose size scales with the phase duration, and the steps are grouped into
-  shooting segments.
+  steps per 0.5 s) whose size scales with the phase duration, at most 2 / (fastest rate of
+  the linearised arm), and the steps are grouped into shooting segments of at most 2 / rate
+  (a light, viscous hand link of 22 /s: 12 one-step segments for 1 s).
 * **Unknowns** (named index helpers in :class:`Layout`): the initial costate psi(0) (3n), the
   augmented state Y = (X, psi) at the start of every later segment (6n each) and, per via
   point, the interior multiplier nu (2) and the passage time t_v.
@@ -26,7 +27,11 @@ multiple shooting with a globalised Newton method:
   psi_theta . theta_dot changes, by (J^T nu) . theta_dot.
 * **Newton step.** Segment sensitivities by forward differences, all integrated in one batch;
   the linear system is condensed (eliminating the node states forward in time) to a system
-  in psi(0), nu and t_v only, which is the exact Newton step of the full system.
+  in psi(0), nu and t_v only, which is the exact Newton step of the full system. Without via
+  points the numba backend instead factorises the full block-bidiagonal system by banded LU
+  with partial pivoting: the condensed matrix is the product of all segment sensitivities,
+  whose conditioning exp(rate t_f) (1e9 for a light hand, 1e25 for a four-link arm with a
+  light finger) the banded factorisation does not inherit.
 * **Globalisation.** The error-oriented damping strategy of Deuflhard (NLEQ-ERR; P. Deuflhard,
   Newton Methods for Nonlinear Problems, Springer 2004, section 3.3): a damped step
   x + lam dx is accepted when the simplified Newton correction -J(x)^-1 F(x + lam dx) is
@@ -35,7 +40,11 @@ multiple shooting with a globalised Newton method:
   system do not mislead it as a residual-norm line search can. When a full step is tried its
   sensitivities are integrated together with it, so an accepted full step costs one batch.
   Once the contraction is fast (simplified correction below a tenth of the step) the Jacobian
-  is kept and the next steps are simplified Newton steps (one cheap batch each).
+  is kept and the next steps are simplified Newton steps (one cheap batch each). The numba
+  backend integrates every trial point without sensitivities (for three links a twentieth
+  of a Jacobian's rows) and evaluates the Jacobian after accepting a point whose contraction
+  was slow; its factorisation is kept with it, so a simplified correction is a recursion of
+  vectors.
 * **Backends.** With numba the whole iteration runs compiled
   (:mod:`~mtc_planner.core.msn_compiled`; DOP853, two steps per segment, its cost is the
   number of integrated rows); with numpy it runs here, vectorised over the segments
@@ -47,8 +56,10 @@ The initial guess is the minimum-jerk movement and its costate
 (:mod:`~mtc_planner.core.initial_guess`), or a nearby movement's solution (``initial``, used
 by :mod:`~mtc_planner.core.continuation` when the direct solve stalls). Measured on the
 bench movements (2 cores shared with other jobs, ``make bench`` has the figures): about
-0.5 ms for the free 0.5 s movement with numba (0.7 to 1.6 ms for the spring, large and
-via-point movements); with numpy about 5 ms for the free movement and 7 to 10 ms for the
+0.3 to 0.5 ms for the free 0.5 s movement with numba (0.4 to 1.2 ms for the spring, large
+and via-point movements) and about 2 ms for the three-link hand goal with the posture free
+(12 segments, two Jacobians of 19 rows a segment and six simplified steps: 6120 field
+evaluations of 0.24 us); with numpy about 5 ms for the free movement and 7 to 10 ms for the
 spring, large and via-point ones (3 to 5 Newton iterations of about 0.6 to 0.9 ms each,
 most of it the fixed cost of the field's array operations).
 """
