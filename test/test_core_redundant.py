@@ -224,3 +224,43 @@ def test_a_moving_start_with_a_free_posture():
     np.testing.assert_allclose(res.joint_velocities[0], (0.2, -0.3, 0.5), atol=1e-12)
     assert np.linalg.norm(res.hand[-1] - problem.hand_goal) < 1e-9
     assert np.max(np.abs(transversality(arm, res.nodes.y[-1], 1.0))) < 1e-6
+
+
+def _four_link_arm():
+    # The three-link arm and a light finger (0.08 m, 0.3 kg, 0.002 kg m^2): its 58 /s make
+    # the condensed Newton system as ill-conditioned as single shooting (exp(58) over 1 s).
+    three = ArmParams.uno1989_with_hand()
+    return Arm(ArmParams(mass=(*three.mass, 0.3), length=(*three.length, 0.08),
+                         com=(*three.com, 0.04), inertia=(*three.inertia, 0.002),
+                         viscosity=(*three.viscosity, 0.05)))
+
+
+def test_four_link_free_posture_converges_and_is_transversal():
+    arm = _four_link_arm()
+    problem = MovementProblem(arm=arm, duration=1.0, start_joints=(0.3, 1.2, 0.4, 0.2),
+                              goal=(0.2, 0.45))
+    with warnings.catch_warnings():
+        warnings.simplefilter('error', RuntimeWarning)
+        res = plan_min_torque_change(problem)
+    assert res.success, res.message
+    assert np.linalg.norm(res.hand[-1] - problem.hand_goal) < 1e-9
+    assert np.max(np.abs(res.joint_velocities[-1])) < 1e-8
+    y = res.nodes.y[-1]
+    psi_theta = y[12:16]
+    residual = transversality(arm, y, 1.0)
+    assert residual.shape == (2,)
+    assert np.max(np.abs(residual)) <= 1e-6 * max(1.0, float(np.max(np.abs(psi_theta))))
+    assert np.linalg.norm(psi_theta - tangent_basis(arm, y[:4]) @ residual) > 1e-3
+
+
+def test_four_link_joint_movement_converges_to_the_fine_mesh_cost():
+    problem = MovementProblem(arm=_four_link_arm(), duration=1.0,
+                              start_joints=(0.3, 1.2, 0.4, 0.2),
+                              goal_joints=(1.0, 0.9, -0.2, 0.3))
+    res = plan_min_torque_change(problem)
+    assert res.success, res.message
+    np.testing.assert_allclose(res.joint_positions[-1], problem.qf, atol=1e-9)
+    fine = plan_min_torque_change(problem, max_step=0.01)
+    assert fine.success
+    assert abs(res.cost_torque_change / fine.cost_torque_change - 1.0) < 1e-6
+    assert 1e3 * np.max(np.linalg.norm(res.hand - fine.hand, axis=1)) < 1e-3
