@@ -591,9 +591,9 @@ if AVAILABLE:
     def _factorise(w, n, P, K, seg_phase, phase_steps, via_node, length, starts, y_end, sens,
                    sens_h, jump_hess, free, term_jac, amaps, lu, piv, via_lin, ab, bpiv, kl,
                    ku):
-        # The Jacobian's factorisation: banded for movements without via points, else
-        # condensed (the via times and multipliers couple every node).
-        if P == 0:
+        # The Jacobian's factorisation: banded when ab has room (movements without via
+        # points whose condensed matrix would be ill-conditioned), else condensed.
+        if ab.shape[1] > 1:
             return _band_factor(n, K, sens, free, term_jac, ab, bpiv, kl, ku)
         return _condense(w, n, P, K, seg_phase, phase_steps, via_node, length, starts, y_end,
                          sens, sens_h, jump_hess, free, term_jac, amaps, lu, piv, via_lin)
@@ -602,7 +602,7 @@ if AVAILABLE:
     def _correct(n, P, K, via_node, sens, jump_hess, free, term_jac, amaps, lu, piv, via_lin,
                  ab, bpiv, kl, ku, defects, terminal, via_rows, step):
         # The Newton correction for the residuals (defects, terminal, via_rows).
-        if P == 0:
+        if ab.shape[1] > 1:
             return _band_correction(n, K, free, ab, bpiv, kl, ku, defects, terminal, step)
         return _correction(n, P, K, via_node, sens, jump_hess, free, term_jac, amaps, lu, piv,
                            via_lin, defects, terminal, via_rows, step)
@@ -619,7 +619,7 @@ if AVAILABLE:
     def _solve_nb(w, n, P, K, seg_phase, seg_steps, seg_first, phase_steps, via_node, x0, xf,
                   via, duration, scale, via_scale, uscale, length, ta, tb, prm, has_force,
                   fd_step, tol, maxiter, min_damping, max_shrink, theta_reuse, history,
-                  y_end_out, free, goal, term_scale):
+                  y_end_out, free, goal, term_scale, banded):
         # Returns (status, nit, nrhs); w is updated in place, history[i] = (residual, lam).
         # Workspaces: j_* the Jacobian in use and its condensing, evaluated at the iterate
         # w_j (fresh when w_j is the current iterate), r_* the current iterate's end
@@ -648,7 +648,7 @@ if AVAILABLE:
         j_vlin = np.zeros((pv, 4 * n))
         kl = 9 * n
         ku = 3 * n + 2
-        j_ab = np.zeros((2 * kl + ku + 1, size if P == 0 else 1))
+        j_ab = np.zeros((2 * kl + ku + 1, size if banded and P == 0 else 1))
         j_bpiv = np.zeros(size, dtype=np.int64)
         r_end = np.empty((K, nn))
         t_starts = np.empty((K, nn))
@@ -909,5 +909,6 @@ def solve_compiled(solver, w):
         solver.scale, solver.via_scale, solver.unknown_scale, model.length, solver.tableau.a,
         solver.tableau.b, model.packed, model.has_force, solver.fd_step, solver.tol,
         solver.maxiter, solver.min_damping, solver.max_shrink, solver.theta_reuse, history,
-        y_end, bool(prob.free_goal), solver._hand_goal, solver.terminal_scale)
+        y_end, bool(prob.free_goal), solver._hand_goal, solver.terminal_scale,
+        bool(solver.banded))
     return int(status), int(nit), int(nrhs), history[:nit + 1].copy(), y_end

@@ -99,6 +99,9 @@ _STEP_RATE = 2.0
 # exp(rate t) across a segment, which the Newton iteration's linearisation must follow):
 # with the numba backend's default, segments of at most two steps within it.
 _SEGMENT_RATE = 2.0
+# Above this product of the fastest rate and the duration the numba backend factorises the
+# whole Newton system instead of condensing it (see the module docstring).
+_BANDED_RATE = 30.0
 # Central-difference step of that linearisation (rad, rad/s).
 _RATE_FD_STEP = 1e-6
 # Contraction ||simplified correction|| / ||step|| below which the Jacobian is kept for the
@@ -393,6 +396,7 @@ class MultipleShooting:
         # Keeping the Jacobian saves the sensitivities' rows (numba) and the condensing of
         # the Newton system (both backends).
         self.theta_reuse = _THETA_REUSE
+        self.banded_rate = _BANDED_RATE
 
     # ================================================================ set-up
     def _setup(self):
@@ -411,6 +415,11 @@ class MultipleShooting:
             per_segment = 1 if self.kernels.backend == 'numpy' else int(
                 min(2, max(1, math.floor(_SEGMENT_RATE / (longest * rate) + 1e-9))))
         self.segment_steps = per_segment
+        # The numba backend factorises the whole Newton system (banded) instead of the
+        # condensed one when the latter's conditioning exp(rate t_f) would swamp the
+        # forward differences' accuracy (the three-link arm's 22 converges either way, the
+        # four-link arm's 58 only banded); via points always condense.
+        self.banded = bool(len(bounds) == 2 and rate * prob.duration > self.banded_rate)
         lay = Layout.build(n, phase_steps, per_segment, prob.free_goal)
         self.layout, self.reference = lay, ref
         guess, first_row = costate_on_mesh(prob, ref, self.kernels, bounds, lay.phase_steps)
