@@ -667,13 +667,15 @@ def _two_link_field(th1, th2, w1, w2, z1, z2, pth1, pth2, pw1, pw2, prm, has_for
             -l0, -l1)
 
 
-def _n_link_field(y, out, oo, n, prm, has_force, ws):
+def _n_link_field(y, out, oo, n, prm, has_force, ws, accel_only=False):
     """
     Write dY/dt of one n-link augmented state ``y`` (6n + 1,) to ``out[oo:oo + 6n + 1]``.
 
     ``prm`` is :attr:`KernelModel.packed`; ``ws`` a workspace of at least 10n + 3n^2 floats.
     Plain Python over scalars, compiled by numba three ways (any n; n = 3 as a constant,
-    whose loops the compiler unrolls; inlined with n = 3 in the integrator).
+    whose loops the compiler unrolls; inlined with n = 3 in the integrator). With
+    ``accel_only`` only the joint accelerations are written (out[oo + n:oo + 2n]), for the
+    samplers' forward dynamics.
     """
     # n links. Every vector and matrix lives at an offset of ws (at least 10n + 3n^2
     # floats) and every coefficient at an offset of prm (KernelModel.packed): no array
@@ -690,13 +692,20 @@ def _n_link_field(y, out, oo, n, prm, has_force, ws):
     dm = 10 * n
     sm = dm + n * n
     mm = sm + n * n
-    phi = 0.0
+    # Without gravity and hand force only differences of the absolute angles enter (the
+    # field is invariant to rotating the arm): measure them from the first link's.
+    rotate = not has_force and gx == 0.0 and gy == 0.0
+    phi = -y[0] if rotate else 0.0
     pdv = 0.0
     for i in range(n):
         phi += y[i]
         pdv += y[n + i]
-        ws[cp + i] = np.cos(phi)
-        ws[sp + i] = np.sin(phi)
+        if rotate and i == 0:
+            ws[cp] = 1.0
+            ws[sp] = 0.0
+        else:
+            ws[cp + i] = np.cos(phi)
+            ws[sp + i] = np.sin(phi)
         ws[pd + i] = pdv
     for j in range(n):
         cj, sj = ws[cp + j], ws[sp + j]
@@ -770,6 +779,10 @@ def _n_link_field(y, out, oo, n, prm, has_force, ws):
             vl -= lki * ws[wl + k]
         ws[wa + i] = va / ws[mm + i * n + i]
         ws[wl + i] = vl / ws[mm + i * n + i]
+    if accel_only:
+        for i in range(n):
+            out[oo + n + i] = ws[wa + i]
+        return
     run_a = 0.0
     run_l = 0.0
     for i in range(n):
@@ -839,8 +852,8 @@ if numba is not None:
     _rhs_n_inline = _njit_inline(_n_link_field)
 
     @_njit
-    def _rhs_three(y, out, oo, prm, has_force, ws):
-        _rhs_n_inline(y, out, oo, 3, prm, has_force, ws)
+    def _rhs_three(y, out, oo, prm, has_force, ws, accel_only=False):
+        _rhs_n_inline(y, out, oo, 3, prm, has_force, ws, accel_only)
 
     @_njit_inline
     def _rhs_two(y, out, oo, prm, has_force):
@@ -1130,7 +1143,10 @@ if numba is not None:
                     row[j] = q[k, j]
                     row[n + j] = qd[k, j]
                     row[2 * n + j] = z[k, j]
-                _rhs_any(row, der, 0, n, prm, has_force, ws)
+                if n == 3:
+                    _rhs_three(row, der, 0, prm, has_force, ws, True)
+                else:
+                    _rhs_general(row, der, 0, n, prm, has_force, ws, True)
             phi = 0.0
             phid = 0.0
             phidd = 0.0

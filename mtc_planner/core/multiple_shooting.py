@@ -467,8 +467,16 @@ class MultipleShooting:
         model = self.kernels.model
         terminal_residual(np.ascontiguousarray(y_final, dtype=float), mu, self._hand_goal, n,
                           model.packed, model.has_force, True, res, jac)
-        # res[-n:] = t - J^T mu at mu = 0; jac[-n:, 6n:] = -J^T.
-        w[lay.mu()] = np.linalg.lstsq(-jac[-n:, 6 * n:], -res[-n:], rcond=None)[0]
+        # res[-n:] = t - J^T mu at mu = 0; jac[-n:, 6n:] = -J^T: mu = (J J^T)^-1 J t, the 2 x 2
+        # normal equations written out (lstsq's set-up costs more than the solve).
+        jt, t = -jac[-n:, 6 * n:], res[-n:]
+        a, b, d = jt[:, 0] @ jt[:, 0], jt[:, 0] @ jt[:, 1], jt[:, 1] @ jt[:, 1]
+        r0, r1 = jt[:, 0] @ t, jt[:, 1] @ t
+        det = a * d - b * b
+        if det > 1e-12 * a * d:
+            w[lay.mu()] = (d * r0 - b * r1) / det, (a * r1 - b * r0) / det
+        else:                                 # a singular posture: the least-norm fit
+            w[lay.mu()] = np.linalg.lstsq(jt, t, rcond=None)[0]
 
     def _initial_unknowns(self, w, bounds):
         """Fill ``w`` from :attr:`initial` sampled at the segment starts (no via points)."""
