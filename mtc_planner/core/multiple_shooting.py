@@ -467,9 +467,12 @@ class MultipleShooting:
         model = self.kernels.model
         terminal_residual(np.ascontiguousarray(y_final, dtype=float), mu, self._hand_goal, n,
                           model.packed, model.has_force, True, res, jac)
-        # res[-n:] = t - J^T mu at mu = 0; jac[-n:, 6n:] = -J^T: mu = (J J^T)^-1 J t, the 2 x 2
-        # normal equations written out (lstsq's set-up costs more than the solve).
-        jt, t = -jac[-n:, 6 * n:], res[-n:]
+        # res[-n:] = t - J^T mu at mu = 0; jac[-n:, 6n:] = -J^T. The least-squares mu of
+        # J^T mu = -t, by the 2 x 2 normal equations written out (lstsq's set-up cost more
+        # than the solve). (The fit of the solution's multiplier would be J^T mu = t; from
+        # that start the via-point test of test_core_redundant does not converge, and the
+        # free three-link movement takes the same iterations.)
+        jt, t = -jac[-n:, 6 * n:], -res[-n:]
         a, b, d = jt[:, 0] @ jt[:, 0], jt[:, 0] @ jt[:, 1], jt[:, 1] @ jt[:, 1]
         r0, r1 = jt[:, 0] @ t, jt[:, 1] @ t
         det = a * d - b * b
