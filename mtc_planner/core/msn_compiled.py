@@ -149,8 +149,9 @@ if AVAILABLE:
 
     @_njit
     def _evaluate(w, jac_wanted, n, P, K, seg_phase, seg_steps, seg_first, phase_steps,
-                  via_node, x0, xf, via, duration, scale, via_scale, length, ta, tb, prm,
-                  has_force, fd_step, starts, y_end, sens, sens_h, defects, terminal,
+                  via_node, x0, xf, via, duration, scale, via_scale, length, ta, tb,
+                          ja, jb,
+                  prm, has_force, fd_step, starts, y_end, sens, sens_h, defects, terminal,
                   via_rows, jump_hess, out, free, goal, term_scale, term_jac):
         # Integrate the segments (with sensitivities if jac_wanted) and form the residuals.
         # out[0] = merit, out[1] = largest scaled residual, out[2] += rhs evaluations.
@@ -203,14 +204,31 @@ if AVAILABLE:
                     r += 1
         ends = np.empty((rows, nn))
         dummy = np.empty((1, 1, 1))
-        _integrate(y0, hh, steps, ta, tb, ends, dummy, False, n, prm, has_force)
+        # The sensitivities' rows (with their own copy of the nominal one) may use a cheaper
+        # scheme (ja, jb) than the residuals: the Jacobian then is that of a nearby map,
+        # which costs contraction, not accuracy (the residuals, and so the solution, are
+        # those of ta, tb).
+        split = jac_wanted and not (ja.shape == ta.shape and np.all(ja == ta))
+        if jac_wanted:
+            _integrate(y0, hh, steps, ja, jb, ends, dummy, False, n, prm, has_force)
+        else:
+            _integrate(y0, hh, steps, ta, tb, ends, dummy, False, n, prm, has_force)
         nrhs = 0
         for i in range(rows):
-            nrhs += steps[i] * tb.size
+            nrhs += steps[i] * (jb.size if jac_wanted else tb.size)
+        if split:
+            y0n = np.empty((K, nn))
+            for k in range(K):
+                for i in range(nn):
+                    y0n[k, i] = starts[k, i]
+            _integrate(y0n, h, seg_steps, ta, tb, y_end, dummy, False, n, prm, has_force)
+            for k in range(K):
+                nrhs += seg_steps[k] * tb.size
+        else:
+            for k in range(K):
+                for i in range(nn):
+                    y_end[k, i] = ends[seg_row[k], i]
         out[2] += nrhs
-        for k in range(K):
-            for i in range(nn):
-                y_end[k, i] = ends[seg_row[k], i]
         finite = True
         for k in range(K):
             for i in range(nn):
@@ -617,8 +635,9 @@ if AVAILABLE:
 
     @_njit
     def _solve_nb(w, n, P, K, seg_phase, seg_steps, seg_first, phase_steps, via_node, x0, xf,
-                  via, duration, scale, via_scale, uscale, length, ta, tb, prm, has_force,
-                  fd_step, tol, maxiter, min_damping, max_shrink, theta_reuse, history,
+                  via, duration, scale, via_scale, uscale, length, ta, tb, ja, jb, prm,
+                  has_force, fd_step, tol, maxiter, min_damping, max_shrink, theta_reuse,
+                  history,
                   y_end_out, free, goal, term_scale, banded):
         # Returns (status, nit, nrhs); w is updated in place, history[i] = (residual, lam).
         # Workspaces: j_* the Jacobian in use and its condensing, evaluated at the iterate
@@ -667,7 +686,8 @@ if AVAILABLE:
         work = np.zeros(size)
         trial = np.zeros(size)
         _evaluate(w, True, n, P, K, seg_phase, seg_steps, seg_first, phase_steps, via_node, x0,
-                  xf, via, duration, scale, via_scale, length, ta, tb, prm, has_force, fd_step,
+                  xf, via, duration, scale, via_scale, length, ta, tb, ja, jb, prm, has_force,
+                  fd_step,
                   j_starts, j_end, j_sens, j_sens_h, j_def, j_term, j_via, j_hess, cur,
                   free, goal, term_scale, j_tjac)
         r_end[:, :] = j_end
@@ -711,7 +731,8 @@ if AVAILABLE:
                 tri[2] = 0.0
                 _evaluate(trial, False, n, P, K, seg_phase, seg_steps, seg_first,
                           phase_steps, via_node, x0, xf, via, duration, scale, via_scale,
-                          length, ta, tb, prm, has_force, fd_step, t_starts, t_end, t_sens,
+                          length, ta, tb, ja, jb, prm, has_force, fd_step, t_starts, t_end,
+                          t_sens,
                           t_sens_h, t_def, t_term, t_via, t_hess, tri, free, goal,
                           term_scale, t_tjac)
                 nrhs += tri[2]
@@ -746,6 +767,7 @@ if AVAILABLE:
                 cur[2] = 0.0
                 _evaluate(w, True, n, P, K, seg_phase, seg_steps, seg_first, phase_steps,
                           via_node, x0, xf, via, duration, scale, via_scale, length, ta, tb,
+                          ja, jb,
                           prm, has_force, fd_step, j_starts, j_end, j_sens, j_sens_h, j_def,
                           j_term, j_via, j_hess, cur, free, goal, term_scale, j_tjac)
                 nrhs += cur[2]
@@ -781,6 +803,7 @@ if AVAILABLE:
             cur[2] = 0.0
             _evaluate(w, True, n, P, K, seg_phase, seg_steps, seg_first, phase_steps,
                       via_node, x0, xf, via, duration, scale, via_scale, length, ta, tb,
+                          ja, jb,
                       prm, has_force, fd_step, j_starts, j_end, j_sens, j_sens_h, j_def,
                       j_term, j_via, j_hess, cur, free, goal, term_scale, j_tjac)
             nrhs += cur[2]
@@ -907,7 +930,8 @@ def solve_compiled(solver, w):
         np.ascontiguousarray(prob.x0, dtype=float), np.ascontiguousarray(prob.xf, dtype=float),
         np.ascontiguousarray(prob.via.reshape(-1, 2), dtype=float), float(prob.duration),
         solver.scale, solver.via_scale, solver.unknown_scale, model.length, solver.tableau.a,
-        solver.tableau.b, model.packed, model.has_force, solver.fd_step, solver.tol,
+        solver.tableau.b, solver.jacobian_tableau.a, solver.jacobian_tableau.b, model.packed,
+        model.has_force, solver.fd_step, solver.tol,
         solver.maxiter, solver.min_damping, solver.max_shrink, solver.theta_reuse, history,
         y_end, bool(prob.free_goal), solver._hand_goal, solver.terminal_scale,
         bool(solver.banded))

@@ -86,6 +86,14 @@ from mtc_planner.core.tableaus import TABLEAUS
 
 __all__ = ['MultipleShooting', 'Layout']
 
+# Scheme of the numba backend's sensitivity rows (None: the residuals' own). Butcher's RK6
+# (7 stages against DOP853's 12) gives the Jacobian of a map within about 0.3 % of the
+# DOP853 one at the largest steps (h rate = 2): a Jacobian costs 58 %, the contraction
+# barely changes (three-link free posture 4362 field evaluations instead of 6120, one more
+# iteration), and the solution is the DOP853 residuals' (RK4 at 33 % contracts too slowly).
+_JACOBIAN_SCHEME = 'rk6'
+# Statuses after which a solve with the cheaper Jacobian is repeated with the exact one.
+_STALLED = (Status.LINE_SEARCH, Status.SINGULAR, Status.DIVERGED)
 # Relative forward-difference step for the segment sensitivities: about sqrt(machine eps).
 _FD_STEP = 1.5e-8
 # Default (integrator, max_step) per backend; see the class docstring.
@@ -384,6 +392,8 @@ class MultipleShooting:
         self._hand_goal = np.ascontiguousarray(problem.hand_goal, dtype=float)
         default_integrator, default_step = _DEFAULT_MESH[self.kernels.backend]
         self.tableau = TABLEAUS[default_integrator if integrator is None else integrator]
+        self.jacobian_tableau = self.tableau if _JACOBIAN_SCHEME is None else TABLEAUS[
+            _JACOBIAN_SCHEME]
         self.tol = float(tol)
         self.maxiter = int(maxiter)
         self.max_step = float(default_step if max_step is None else max_step)
@@ -749,7 +759,15 @@ class MultipleShooting:
         w = self._setup()
         self.unknown_scale = self._unknown_scale()
         if self.kernels.backend == 'numba':
+            start = w.copy()
             status, nit, nrhs, hist, y_end = solve_compiled(self, w)
+            if (Status(status) in _STALLED and self.jacobian_tableau is not self.tableau):
+                # The cheaper Jacobian's contraction did not carry the damped iteration
+                # (a few hard movements): the exact one from the same start.
+                self.jacobian_tableau = self.tableau
+                w[:] = start
+                status, more, nrhs_more, hist, y_end = solve_compiled(self, w)
+                nit, nrhs = nit + more, nrhs + nrhs_more
             self.kernels.nrhs += nrhs
             history = [{'max_residual': float(r), 'damping': float(d)} for r, d in hist]
             ev = {'y_end': y_end, 'max_res': float(hist[-1, 0])}
