@@ -336,3 +336,32 @@ def test_compiled_mesh_guess_equals_the_numpy_one(name):
     np.testing.assert_allclose(y_np / scale, y_along / scale, rtol=0, atol=1e-7)
     np.testing.assert_allclose(y_nb[:, idx.theta(prob.n)], y_along[:, idx.theta(prob.n)],
                                rtol=0, atol=1e-12)
+
+
+@needs_numba
+@pytest.mark.parametrize('knob, value', [('_JACOBIAN_SCHEME', None), ('_BANDED_RATE', 0.0)])
+def test_jacobian_scheme_and_factorisation_change_the_iteration_not_the_solution(
+        monkeypatch, knob, value):
+    # The Newton matrix (RK6 rows or DOP853's own; condensed or factorised whole) only
+    # steers the iteration: the residuals, and so the solution, are the same.
+    import mtc_planner.core.multiple_shooting as ms
+    params = ArmParams.uno1989_with_hand()
+    prob = MovementProblem(arm=Arm(params), duration=1.0, start_joints=(0.3, 1.2, 0.4),
+                           goal=(0.2, 0.45))
+    default = plan_min_torque_change(prob)
+    monkeypatch.setattr(ms, knob, value)
+    solver = solver_for(prob)
+    other = solver.solve()
+    assert default.success and other.success
+    np.testing.assert_allclose(other.hand, default.hand, atol=1e-9)
+    assert other.cost_torque_change == pytest.approx(default.cost_torque_change, rel=1e-9)
+    if knob == '_BANDED_RATE':
+        # The same Newton steps (the three-link system is conditioned well enough to
+        # condense), solved another way.
+        assert solver.banded
+        np.testing.assert_allclose([h['max_residual'] for h in other.history],
+                                   [h['max_residual'] for h in default.history], rtol=1e-3,
+                                   atol=1e-12)
+    else:
+        assert solver.jacobian_tableau is solver.tableau
+        assert other.nfev > default.nfev

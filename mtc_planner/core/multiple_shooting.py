@@ -25,13 +25,15 @@ multiple shooting with a globalised Newton method:
 
   The last line is H = |psi_z|^2 / 2 + psi . f evaluated on both sides of the jump: only
   psi_theta . theta_dot changes, by (J^T nu) . theta_dot.
-* **Newton step.** Segment sensitivities by forward differences, all integrated in one batch;
+* **Newton step.** Segment sensitivities by forward differences, all integrated in one batch
+  (with numba by RK6 while the residuals keep DOP853: see :data:`_JACOBIAN_SCHEME`);
   the linear system is condensed (eliminating the node states forward in time) to a system
-  in psi(0), nu and t_v only, which is the exact Newton step of the full system. Without via
-  points the numba backend instead factorises the full block-bidiagonal system by banded LU
-  with partial pivoting: the condensed matrix is the product of all segment sensitivities,
-  whose conditioning exp(rate t_f) (1e9 for a light hand, 1e25 for a four-link arm with a
-  light finger) the banded factorisation does not inherit.
+  in psi(0), nu and t_v only, which is the exact Newton step of the full system. The
+  condensed matrix is the product of all segment sensitivities, with the conditioning
+  exp(rate t_f) of single shooting (1e9 for the light hand, 1e25 for a four-link arm with a
+  light finger): without via points and with rate t_f above 30 the numba backend instead
+  factorises the full block-bidiagonal system by banded LU with partial pivoting, which
+  does not inherit it (five times the condensing's cost for three links).
 * **Globalisation.** The error-oriented damping strategy of Deuflhard (NLEQ-ERR; P. Deuflhard,
   Newton Methods for Nonlinear Problems, Springer 2004, section 3.3): a damped step
   x + lam dx is accepted when the simplified Newton correction -J(x)^-1 F(x + lam dx) is
@@ -56,10 +58,11 @@ The initial guess is the minimum-jerk movement and its costate
 (:mod:`~mtc_planner.core.initial_guess`), or a nearby movement's solution (``initial``, used
 by :mod:`~mtc_planner.core.continuation` when the direct solve stalls). Measured on the
 bench movements (2 cores shared with other jobs, ``make bench`` has the figures): about
-0.3 to 0.5 ms for the free 0.5 s movement with numba (0.4 to 1.2 ms for the spring, large
-and via-point movements) and about 2 ms for the three-link hand goal with the posture free
-(12 segments, two Jacobians of 19 rows a segment and six simplified steps: 6120 field
-evaluations of 0.24 us); with numpy about 5 ms for the free movement and 7 to 10 ms for the
+0.3 ms for the free 0.5 s movement with numba (0.4 to 1.2 ms for the spring, large and
+via-point movements) and 1.2 to 1.4 ms for the three-link hand goal with the posture free
+(12 one-step segments, two Jacobians of 19 RK6 rows a segment, five simplified steps: 4362
+field evaluations of about 0.17 us, 0.73 ms; set-up 0.13 ms, sampling 1001 points 0.22 ms);
+with numpy about 5 ms for the free movement and 7 to 10 ms for the
 spring, large and via-point ones (3 to 5 Newton iterations of about 0.6 to 0.9 ms each,
 most of it the fixed cost of the field's array operations).
 """
