@@ -149,8 +149,7 @@ if AVAILABLE:
 
     @_njit
     def _evaluate(w, jac_wanted, n, P, K, seg_phase, seg_steps, seg_first, phase_steps,
-                  via_node, x0, xf, via, duration, scale, via_scale, length, ta, tb,
-                          ja, jb,
+                  via_node, x0, xf, via, duration, scale, via_scale, length, ta, tb, ja, jb,
                   prm, has_force, fd_step, starts, y_end, sens, sens_h, defects, terminal,
                   via_rows, jump_hess, out, free, goal, term_scale, term_jac):
         # Integrate the segments (with sensitivities if jac_wanted) and form the residuals.
@@ -634,6 +633,30 @@ if AVAILABLE:
         return np.sqrt(total / x.size)
 
     @_njit
+    def _jacobian_step(w, n, P, K, seg_phase, seg_steps, seg_first, phase_steps, via_node, x0,
+                       xf, via, duration, scale, via_scale, length, ta, tb, ja, jb, prm,
+                       has_force, fd_step, j_starts, j_end, j_sens, j_sens_h, j_def, j_term,
+                       j_via, j_hess, cur, free, goal, term_scale, j_tjac, j_amaps, j_lu,
+                       j_piv, j_vlin, j_ab, j_bpiv, kl, ku, step):
+        # Evaluate the Jacobian at w (the j_* workspaces; cur as _evaluate's out, its
+        # evaluations counted from zero), factorise it and write the Newton step. Returns
+        # 1 (done), 4 (non-finite residuals) or 3 (singular system), as the solver's status.
+        cur[2] = 0.0
+        _evaluate(w, True, n, P, K, seg_phase, seg_steps, seg_first, phase_steps, via_node, x0,
+                  xf, via, duration, scale, via_scale, length, ta, tb, ja, jb, prm, has_force,
+                  fd_step, j_starts, j_end, j_sens, j_sens_h, j_def, j_term, j_via, j_hess,
+                  cur, free, goal, term_scale, j_tjac)
+        if not np.isfinite(cur[0]):
+            return 4
+        if not (_factorise(w, n, P, K, seg_phase, phase_steps, via_node, length, j_starts,
+                           j_end, j_sens, j_sens_h, j_hess, free, j_tjac, j_amaps, j_lu, j_piv,
+                           j_vlin, j_ab, j_bpiv, kl, ku)
+                and _correct(n, P, K, via_node, j_sens, j_hess, free, j_tjac, j_amaps, j_lu,
+                             j_piv, j_vlin, j_ab, j_bpiv, kl, ku, j_def, j_term, j_via, step)):
+            return 3
+        return 1
+
+    @_njit
     def _solve_nb(w, n, P, K, seg_phase, seg_steps, seg_first, phase_steps, via_node, x0, xf,
                   via, duration, scale, via_scale, uscale, length, ta, tb, ja, jb, prm,
                   has_force, fd_step, tol, maxiter, min_damping, max_shrink, theta_reuse,
@@ -685,26 +708,16 @@ if AVAILABLE:
         simple = np.zeros(size)
         work = np.zeros(size)
         trial = np.zeros(size)
-        _evaluate(w, True, n, P, K, seg_phase, seg_steps, seg_first, phase_steps, via_node, x0,
-                  xf, via, duration, scale, via_scale, length, ta, tb, ja, jb, prm, has_force,
-                  fd_step,
-                  j_starts, j_end, j_sens, j_sens_h, j_def, j_term, j_via, j_hess, cur,
-                  free, goal, term_scale, j_tjac)
+        status = _jacobian_step(
+            w, n, P, K, seg_phase, seg_steps, seg_first, phase_steps, via_node, x0, xf, via,
+            duration, scale, via_scale, length, ta, tb, ja, jb, prm, has_force, fd_step,
+            j_starts, j_end, j_sens, j_sens_h, j_def, j_term, j_via, j_hess, cur, free, goal,
+            term_scale, j_tjac, j_amaps, j_lu, j_piv, j_vlin, j_ab, j_bpiv, kl, ku, step)
         r_end[:, :] = j_end
         history[0, 0] = cur[1]
         history[0, 1] = 0.0
         nrhs = cur[2]
-        status = 1
         nit = 0
-        if not np.isfinite(cur[0]):
-            status = 4
-        elif not (_factorise(w, n, P, K, seg_phase, phase_steps, via_node, length, j_starts,
-                             j_end, j_sens, j_sens_h, j_hess, free, j_tjac, j_amaps, j_lu,
-                             j_piv, j_vlin, j_ab, j_bpiv, kl, ku)
-                  and _correct(n, P, K, via_node, j_sens, j_hess, free, j_tjac, j_amaps,
-                               j_lu, j_piv, j_vlin, j_ab, j_bpiv, kl, ku, j_def, j_term,
-                               j_via, step)):
-            status = 3
         fresh = True
         lam = 1.0
         while status == 1 and cur[1] > tol and nit < maxiter:
@@ -764,23 +777,17 @@ if AVAILABLE:
                 # The kept Jacobian no longer contracts: evaluate a fresh one and retry (the
                 # same iteration: nothing was accepted).
                 nit -= 1
-                cur[2] = 0.0
-                _evaluate(w, True, n, P, K, seg_phase, seg_steps, seg_first, phase_steps,
-                          via_node, x0, xf, via, duration, scale, via_scale, length, ta, tb,
-                          ja, jb,
-                          prm, has_force, fd_step, j_starts, j_end, j_sens, j_sens_h, j_def,
-                          j_term, j_via, j_hess, cur, free, goal, term_scale, j_tjac)
+                status = _jacobian_step(
+                    w, n, P, K, seg_phase, seg_steps, seg_first, phase_steps, via_node, x0,
+                    xf, via, duration, scale, via_scale, length, ta, tb, ja, jb, prm,
+                    has_force, fd_step, j_starts, j_end, j_sens, j_sens_h, j_def, j_term,
+                    j_via, j_hess, cur, free, goal, term_scale, j_tjac, j_amaps, j_lu, j_piv,
+                    j_vlin, j_ab, j_bpiv, kl, ku, step)
                 nrhs += cur[2]
                 r_end[:, :] = j_end
                 fresh = True
                 lam = 1.0
-                if not (_factorise(w, n, P, K, seg_phase, phase_steps, via_node, length,
-                                   j_starts, j_end, j_sens, j_sens_h, j_hess, free, j_tjac,
-                                   j_amaps, j_lu, j_piv, j_vlin, j_ab, j_bpiv, kl, ku)
-                        and _correct(n, P, K, via_node, j_sens, j_hess, free, j_tjac,
-                                     j_amaps, j_lu, j_piv, j_vlin, j_ab, j_bpiv, kl, ku,
-                                     j_def, j_term, j_via, step)):
-                    status = 3
+                if status != 1:
                     break
                 continue
             if lam < min_damping:
@@ -800,21 +807,14 @@ if AVAILABLE:
                     step[i] = simple[i]          # keep the Jacobian
                 fresh = False
                 continue
-            cur[2] = 0.0
-            _evaluate(w, True, n, P, K, seg_phase, seg_steps, seg_first, phase_steps,
-                      via_node, x0, xf, via, duration, scale, via_scale, length, ta, tb,
-                          ja, jb,
-                      prm, has_force, fd_step, j_starts, j_end, j_sens, j_sens_h, j_def,
-                      j_term, j_via, j_hess, cur, free, goal, term_scale, j_tjac)
+            status = _jacobian_step(
+                w, n, P, K, seg_phase, seg_steps, seg_first, phase_steps, via_node, x0, xf, via,
+                duration, scale, via_scale, length, ta, tb, ja, jb, prm, has_force, fd_step,
+                j_starts, j_end, j_sens, j_sens_h, j_def, j_term, j_via, j_hess, cur, free, goal,
+                term_scale, j_tjac, j_amaps, j_lu, j_piv, j_vlin, j_ab, j_bpiv, kl, ku, work)
             nrhs += cur[2]
             fresh = True
-            if not (_factorise(w, n, P, K, seg_phase, phase_steps, via_node, length,
-                               j_starts, j_end, j_sens, j_sens_h, j_hess, free, j_tjac,
-                               j_amaps, j_lu, j_piv, j_vlin, j_ab, j_bpiv, kl, ku)
-                    and _correct(n, P, K, via_node, j_sens, j_hess, free, j_tjac,
-                                 j_amaps, j_lu, j_piv, j_vlin, j_ab, j_bpiv, kl, ku, j_def,
-                                 j_term, j_via, work)):
-                status = 3
+            if status != 1:
                 break
             # Deuflhard's prediction of the next damping factor.
             for i in range(size):
