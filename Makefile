@@ -47,7 +47,8 @@ $(VENV)/.stamp-pkg: $(VENV)/.stamp-msgs setup.py setup.cfg package.xml
 	touch $@
 
 # numba's on-disk cache of the solvers' kernels (next to the sources), so that the first
-# node start or solve does not compile for minutes; numba itself recompiles what changed.
+# node start or solve does not compile for minutes; rebuilt whole after any change of the
+# core (numba tracks a kernel's own file only, not the files of the kernels it calls).
 $(VENV)/.stamp-kernels: $(VENV)/.stamp-pkg $(wildcard mtc_planner/core/*.py) tools/compile_kernels.py
 	$(BIN)/python tools/compile_kernels.py
 	touch $@
