@@ -762,13 +762,11 @@ class MultipleShooting:
         w = self._setup()
         self.unknown_scale = self._unknown_scale()
         if self.kernels.backend == 'numba':
-            start = w.copy()
             status, nit, nrhs, hist, y_end = solve_compiled(self, w)
             if (Status(status) in _STALLED and self.jacobian_tableau is not self.tableau):
                 # The cheaper Jacobian's contraction did not carry the damped iteration
-                # (a few hard movements): the exact one from the same start.
+                # (a few hard movements): the exact one from where it stalled.
                 self.jacobian_tableau = self.tableau
-                w[:] = start
                 status, more, nrhs_more, hist, y_end = solve_compiled(self, w)
                 nit, nrhs = nit + more, nrhs + nrhs_more
             self.kernels.nrhs += nrhs
