@@ -8,8 +8,9 @@ multiple shooting with a globalised Newton method:
 
 * **Mesh.** The movement is cut into phases at the via points; each phase takes a fixed
   number of steps of an explicit Runge-Kutta scheme (eighth-order DOP853 by default, a few
-  steps per 0.5 s) whose size scales with the phase duration, and the steps are grouped into
-  shooting segments.
+  steps per 0.5 s) whose size scales with the phase duration, at most 2 / (fastest rate of
+  the linearised arm), and the steps are grouped into shooting segments of at most 2 / rate
+  (a light, viscous hand link of 22 /s: 12 one-step segments for 1 s).
 * **Unknowns** (named index helpers in :class:`Layout`): the initial costate psi(0) (3n), the
   augmented state Y = (X, psi) at the start of every later segment (6n each) and, per via
   point, the interior multiplier nu (2) and the passage time t_v.
@@ -24,9 +25,15 @@ multiple shooting with a globalised Newton method:
 
   The last line is H = |psi_z|^2 / 2 + psi . f evaluated on both sides of the jump: only
   psi_theta . theta_dot changes, by (J^T nu) . theta_dot.
-* **Newton step.** Segment sensitivities by forward differences, all integrated in one batch;
+* **Newton step.** Segment sensitivities by forward differences, all integrated in one batch
+  (with numba by RK6 while the residuals keep DOP853: see :data:`_JACOBIAN_SCHEME`);
   the linear system is condensed (eliminating the node states forward in time) to a system
-  in psi(0), nu and t_v only, which is the exact Newton step of the full system.
+  in psi(0), nu and t_v only, which is the exact Newton step of the full system. The
+  condensed matrix is the product of all segment sensitivities, with the conditioning
+  exp(rate t_f) of single shooting (1e9 for the light hand, 1e25 for a four-link arm with a
+  light finger): without via points and with rate t_f above 30 the numba backend instead
+  factorises the full block-bidiagonal system by banded LU with partial pivoting, which
+  does not inherit it (five times the condensing's cost for three links).
 * **Globalisation.** The error-oriented damping strategy of Deuflhard (NLEQ-ERR; P. Deuflhard,
   Newton Methods for Nonlinear Problems, Springer 2004, section 3.3): a damped step
   x + lam dx is accepted when the simplified Newton correction -J(x)^-1 F(x + lam dx) is
@@ -35,7 +42,11 @@ multiple shooting with a globalised Newton method:
   system do not mislead it as a residual-norm line search can. When a full step is tried its
   sensitivities are integrated together with it, so an accepted full step costs one batch.
   Once the contraction is fast (simplified correction below a tenth of the step) the Jacobian
-  is kept and the next steps are simplified Newton steps (one cheap batch each).
+  is kept and the next steps are simplified Newton steps (one cheap batch each). The numba
+  backend integrates every trial point without sensitivities (for three links a twentieth
+  of a Jacobian's rows) and evaluates the Jacobian after accepting a point whose contraction
+  was slow; its factorisation is kept with it, so a simplified correction is a recursion of
+  vectors.
 * **Backends.** With numba the whole iteration runs compiled
   (:mod:`~mtc_planner.core.msn_compiled`; DOP853, two steps per segment, its cost is the
   number of integrated rows); with numpy it runs here, vectorised over the segments
@@ -47,8 +58,11 @@ The initial guess is the minimum-jerk movement and its costate
 (:mod:`~mtc_planner.core.initial_guess`), or a nearby movement's solution (``initial``, used
 by :mod:`~mtc_planner.core.continuation` when the direct solve stalls). Measured on the
 bench movements (2 cores shared with other jobs, ``make bench`` has the figures): about
-0.5 ms for the free 0.5 s movement with numba (0.7 to 1.6 ms for the spring, large and
-via-point movements); with numpy about 5 ms for the free movement and 7 to 10 ms for the
+0.3 ms for the free 0.5 s movement with numba (0.4 to 1.2 ms for the spring, large and
+via-point movements) and 1.2 to 1.4 ms for the three-link hand goal with the posture free
+(12 one-step segments, two Jacobians of 19 RK6 rows a segment, five simplified steps: 4362
+field evaluations of about 0.17 us, 0.73 ms; set-up 0.13 ms, sampling 1001 points 0.22 ms);
+with numpy about 5 ms for the free movement and 7 to 10 ms for the
 spring, large and via-point ones (3 to 5 Newton iterations of about 0.6 to 0.9 ms each,
 most of it the fixed cost of the field's array operations).
 """
@@ -75,14 +89,30 @@ from mtc_planner.core.tableaus import TABLEAUS
 
 __all__ = ['MultipleShooting', 'Layout']
 
+# Scheme of the numba backend's sensitivity rows (None: the residuals' own). Butcher's RK6
+# (7 stages against DOP853's 12) gives the Jacobian of a map within about 0.3 % of the
+# DOP853 one at the largest steps (h rate = 2): a Jacobian costs 58 %, the contraction
+# barely changes (three-link free posture 4362 field evaluations instead of 6120, one more
+# iteration), and the solution is the DOP853 residuals' (RK4 at 33 % contracts too slowly).
+_JACOBIAN_SCHEME = 'rk6'
+# Statuses after which a solve with the cheaper Jacobian is repeated with the exact one.
+_STALLED = (Status.LINE_SEARCH, Status.SINGULAR, Status.DIVERGED)
 # Relative forward-difference step for the segment sensitivities: about sqrt(machine eps).
 _FD_STEP = 1.5e-8
 # Default (integrator, max_step) per backend; see the class docstring.
 _DEFAULT_MESH = {'numba': ('dop853', 0.125), 'numpy': ('rk6', 0.04)}
 # Largest product of the step and the fastest rate of the linearised arm: with DOP853 this
-# keeps the relative accuracy near 1e-6 (the paper's arm has rates of 1.5 to 10 /s, so its
-# steps are max_step; a light, viscous third link of 0.003 kg m^2 has 27 /s).
-_STEP_RATE = 1.0
+# keeps C_T within about 3e-7 and the hand path within 2e-4 mm of a fine mesh, the accuracy
+# of the paper's arm at max_step (its rates are 1.5 to 10 /s, so its steps are max_step; a
+# light, viscous third link of 0.003 kg m^2 has 22 /s: 12 steps for 1 s instead of 23 at 1).
+_STEP_RATE = 2.0
+# Largest product of a shooting segment's duration and that rate (the costate grows as
+# exp(rate t) across a segment, which the Newton iteration's linearisation must follow):
+# with the numba backend's default, segments of at most two steps within it.
+_SEGMENT_RATE = 2.0
+# Above this product of the fastest rate and the duration the numba backend factorises the
+# whole Newton system instead of condensing it (see the module docstring).
+_BANDED_RATE = 30.0
 # Central-difference step of that linearisation (rad, rad/s).
 _RATE_FD_STEP = 1e-6
 # Contraction ||simplified correction|| / ||step|| below which the Jacobian is kept for the
@@ -299,7 +329,8 @@ class MultipleShooting:
     steps_per_segment : int or None
         Steps per shooting segment; None picks 1 for the numpy backend (all segments then
         advance together, one vectorised step, so the cost is the number of stages: RK6's 7
-        against DOP853's 12) and 2 for numba (whose cost is the number of steps).
+        against DOP853's 12) and for numba 2, or 1 when two steps would make a segment
+        longer than 2 / (fastest rate) (numba's cost is the number of steps, not segments).
     backend : {'auto', 'numba', 'numpy'}
         Kernel implementation (:func:`~mtc_planner.core.hamiltonian.make_kernels`).
     reference : {'joint', 'hand'}
@@ -364,19 +395,21 @@ class MultipleShooting:
         self._hand_goal = np.ascontiguousarray(problem.hand_goal, dtype=float)
         default_integrator, default_step = _DEFAULT_MESH[self.kernels.backend]
         self.tableau = TABLEAUS[default_integrator if integrator is None else integrator]
+        self.jacobian_tableau = self.tableau if _JACOBIAN_SCHEME is None else TABLEAUS[
+            _JACOBIAN_SCHEME]
         self.tol = float(tol)
         self.maxiter = int(maxiter)
         self.max_step = float(default_step if max_step is None else max_step)
         self.min_steps = int(min_steps)
         self.reference_kind = reference
-        if steps_per_segment is None:
-            steps_per_segment = 1 if self.kernels.backend == 'numpy' else 2
-        self.steps_per_segment = int(steps_per_segment)
+        # None: resolved with the mesh (_setup).
+        self.steps_per_segment = None if steps_per_segment is None else int(steps_per_segment)
         self.fd_step, self.min_damping, self.max_shrink = _FD_STEP, _MIN_DAMPING, \
             _MAX_PHASE_SHRINK
         # Keeping the Jacobian saves the sensitivities' rows (numba) and the condensing of
         # the Newton system (both backends).
         self.theta_reuse = _THETA_REUSE
+        self.banded_rate = _BANDED_RATE
 
     # ================================================================ set-up
     def _setup(self):
@@ -384,11 +417,23 @@ class MultipleShooting:
         prob, n = self.problem, self.problem.n
         ref = reference_trajectory(prob, self.reference_kind)
         bounds = np.concatenate([[0.0], ref.via_times, [prob.duration]])
-        step = min(self.max_step, _STEP_RATE / self._rate())
+        rate = self._rate()
+        step = min(self.max_step, _STEP_RATE / rate)
         edges = bounds.tolist()
         phase_steps = [max(self.min_steps, math.ceil((b - a) / step - 1e-9))
                        for a, b in zip(edges[:-1], edges[1:])]
-        lay = Layout.build(n, phase_steps, self.steps_per_segment, prob.free_goal)
+        per_segment = self.steps_per_segment
+        if per_segment is None:
+            longest = max((b - a) / m for a, b, m in zip(edges[:-1], edges[1:], phase_steps))
+            per_segment = 1 if self.kernels.backend == 'numpy' else int(
+                min(2, max(1, math.floor(_SEGMENT_RATE / (longest * rate) + 1e-9))))
+        self.segment_steps = per_segment
+        # The numba backend factorises the whole Newton system (banded) instead of the
+        # condensed one when the latter's conditioning exp(rate t_f) would swamp the
+        # forward differences' accuracy (the three-link arm's 22 converges either way, the
+        # four-link arm's 58 only banded); via points always condense.
+        self.banded = bool(len(bounds) == 2 and rate * prob.duration > self.banded_rate)
+        lay = Layout.build(n, phase_steps, per_segment, prob.free_goal)
         self.layout, self.reference = lay, ref
         guess, first_row = costate_on_mesh(prob, ref, self.kernels, bounds, lay.phase_steps)
         # Variable-group scales from the guess over the whole movement (joint angles: 1 rad).
@@ -435,8 +480,19 @@ class MultipleShooting:
         model = self.kernels.model
         terminal_residual(np.ascontiguousarray(y_final, dtype=float), mu, self._hand_goal, n,
                           model.packed, model.has_force, True, res, jac)
-        # res[-n:] = t - J^T mu at mu = 0; jac[-n:, 6n:] = -J^T.
-        w[lay.mu()] = np.linalg.lstsq(-jac[-n:, 6 * n:], -res[-n:], rcond=None)[0]
+        # res[-n:] = t - J^T mu at mu = 0; jac[-n:, 6n:] = -J^T. The least-squares mu of
+        # J^T mu = -t, by the 2 x 2 normal equations written out (lstsq's set-up cost more
+        # than the solve). (The fit of the solution's multiplier would be J^T mu = t; from
+        # that start the via-point test of test_core_redundant does not converge, and the
+        # free three-link movement takes the same iterations.)
+        jt, t = -jac[-n:, 6 * n:], -res[-n:]
+        a, b, d = jt[:, 0] @ jt[:, 0], jt[:, 0] @ jt[:, 1], jt[:, 1] @ jt[:, 1]
+        r0, r1 = jt[:, 0] @ t, jt[:, 1] @ t
+        det = a * d - b * b
+        if det > 1e-12 * a * d:
+            w[lay.mu()] = (d * r0 - b * r1) / det, (a * r1 - b * r0) / det
+        else:                                 # a singular posture: the least-norm fit
+            w[lay.mu()] = np.linalg.lstsq(jt, t, rcond=None)[0]
 
     def _initial_unknowns(self, w, bounds):
         """Fill ``w`` from :attr:`initial` sampled at the segment starts (no via points)."""
@@ -707,6 +763,12 @@ class MultipleShooting:
         self.unknown_scale = self._unknown_scale()
         if self.kernels.backend == 'numba':
             status, nit, nrhs, hist, y_end = solve_compiled(self, w)
+            if (Status(status) in _STALLED and self.jacobian_tableau is not self.tableau):
+                # The cheaper Jacobian's contraction did not carry the damped iteration
+                # (a few hard movements): the exact one from where it stalled.
+                self.jacobian_tableau = self.tableau
+                status, more, nrhs_more, hist, y_end = solve_compiled(self, w)
+                nit, nrhs = nit + more, nrhs + nrhs_more
             self.kernels.nrhs += nrhs
             history = [{'max_residual': float(r), 'damping': float(d)} for r, d in hist]
             ev = {'y_end': y_end, 'max_res': float(hist[-1, 0])}
