@@ -130,7 +130,9 @@ def client_main(client, warm, count, timeout, workdir):
         if rid in answers:
             state['duplicated'].append(rid)
             return
-        answers[rid] = time.monotonic() - state['sent'][rid]
+        now = time.monotonic()
+        answers[rid] = now - state['sent'][rid]
+        state['last'] = max(state['last'], now)
         goal = msgs[rid].goal
         if not (outcome.ok and outcome.model == msgs[rid].model and math.hypot(
                 outcome.hand[-1][0] - goal.x, outcome.hand[-1][1] - goal.y) < 1e-6):
@@ -148,7 +150,8 @@ def client_main(client, warm, count, timeout, workdir):
     def run_round(first, n, settle):
         state.update(msgs={m.request_id: m for m in (_request_msg(client, k)
                                                      for k in range(first, first + n))},
-                     sent={}, answers={}, duplicated=[], wrong=[])
+                     sent={}, answers={}, duplicated=[], wrong=[], last=0.0)
+        first_sent = time.monotonic()
         for rid, msg in state['msgs'].items():
             state['sent'][rid] = time.monotonic()
             publisher.publish(msg)
@@ -159,7 +162,9 @@ def client_main(client, warm, count, timeout, workdir):
         msgs, answers = state['msgs'], state['answers']
         return {'sent': n, 'answered': len(answers), 'lost': sorted(set(msgs) - set(answers)),
                 'duplicated': state['duplicated'], 'wrong': state['wrong'],
-                'latencies': sorted(answers.values())}
+                'latencies': sorted(answers.values()),
+                # CLOCK_MONOTONIC is one clock for every process of the machine.
+                'first_sent': first_sent, 'last_answer': state['last'] or None}
 
     # Answers are taken in this thread, as mtc_planner.client takes them.
     results = ThreadSubscription(node, PlanResult, 'plan_result', QoSProfile(
@@ -267,6 +272,11 @@ def request_run(requests=1000, clients=4, warmup=100, timeout=120.0, max_growth=
     latencies = [v for r in results for v in r['latencies']]
     sent = sum(r['sent'] for r in results)
     answered = sum(r['answered'] for r in results)
+    # The rate counts from the first request sent to the last answer received, not the
+    # clients' settling wait for late duplicates (0.5 s) nor their result files.
+    firsts = [r['first_sent'] for r in results if r.get('first_sent')]
+    lasts = [r['last_answer'] for r in results if r.get('last_answer')]
+    span = max(lasts) - min(firsts) if firsts and lasts else None
     report = {
         'requests': sent, 'clients': clients, 'answered': answered,
         'lost': sum(len(r['lost']) for r in results),
@@ -274,7 +284,8 @@ def request_run(requests=1000, clients=4, warmup=100, timeout=120.0, max_growth=
         'wrong': sum(len(r['wrong']) for r in results),
         'latency_s': {'median': _percentile(latencies, 0.5),
                       'p99': _percentile(latencies, 0.99), 'max': max(latencies, default=None)},
-        'wall_time_s': elapsed, 'throughput_per_s': answered / elapsed if elapsed else None,
+        'wall_time_s': elapsed, 'answering_time_s': span,
+        'throughput_per_s': answered / span if span else None,
         'planner_rss_kib': {'after_warmup': rss_warm, 'after_run': rss_end,
                             'growth': (rss_end - rss_warm) / rss_warm},
         'planner_alive': alive, 'planner_exit_code': code,

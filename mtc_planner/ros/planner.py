@@ -5,7 +5,7 @@
 
 Interface (names relative to the node's namespace, so namespaces and remaps apply):
 
-- subscribes ``plan_request`` (mtc_planner_msgs/PlanRequest, reliable, depth 1000) and
+- subscribes ``plan_request`` (mtc_planner_msgs/PlanRequest, reliable, depth ``max_queue``) and
   publishes every answer on ``plan_result`` (mtc_planner_msgs/PlanResult, reliable, depth
   ``qos.result_depth``), whatever the request came by;
 - publishes the latest successful plan on ``planned_trajectory`` (trajectory_msgs/
@@ -99,6 +99,9 @@ __all__ = ['PlannerConfig', 'PlannerNode', 'PARAMETERS', 'config_from_values', '
 
 NODE_NAME = 'planner'
 
+#: Largest history depth of plan_request (max_queue may be larger; the queue still bounds it).
+REQUEST_DEPTH_MAX = 100_000
+
 PARAMETERS = [
     ParamSpec('model', 'min-torque-change', 'model used when a request leaves model empty',
               choices=convert.MODELS),
@@ -118,7 +121,8 @@ PARAMETERS = [
     ParamSpec('max_samples', 100_000, 'most trajectory samples a request may ask for',
               low=2, high=10_000_000),
     ParamSpec('max_queue', 10_000, 'requests waiting beyond this many are answered at once '
-              'with an internal error instead of being queued', low=1, high=10_000_000),
+              'with an internal error instead of being queued; also the depth of plan_request '
+              '(at least 1000, at most 100000; from the next start)', low=1, high=10_000_000),
     ParamSpec('service_timeout', 60.0, 'longest wait of a service or action caller for its '
               'answer, s', low=0.1, high=3600.0),
     ParamSpec('goal.lead', 0.06, 'goal topic: hand-over this long after the arm\'s time '
@@ -323,13 +327,22 @@ class PlannerNode(Node):
         self._latest_plan = None   # (outcome, stamp) not yet on planned_trajectory
         self._to_show = None   # (hand, t, via_times, stamp) of the latest plan not yet shown
         self.create_timer(1.0 / self._config.markers_rate, self._show_latest_plan)
-        # The worker takes topic requests itself (:mod:`~mtc_planner.ros.intake`): through
-        # the executor a request waited 0.9 ms for its callback and 0.6 ms more for the worker.
+        # A thread of its own takes the topic's requests into the queue
+        # (:mod:`~mtc_planner.ros.intake`): through the executor a request waited 0.9 ms for
+        # its callback and 0.6 ms more for the worker. It is not the worker, so requests leave
+        # the subscription's history while the worker solves. The history holds as many as
+        # the queue (``max_queue``, at most REQUEST_DEPTH_MAX): with depth 1000 a burst of
+        # 4,000 requests from 4 clients lost 2,451 (2,994 with the executor) before the
+        # planner saw them; with 10,000, none.
         self._requests = ThreadSubscription(
             self, PlanRequest, 'plan_request',
-            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+            QoSProfile(depth=min(max(self._config.max_queue, 1000), REQUEST_DEPTH_MAX),
+                       reliability=ReliabilityPolicy.RELIABLE))
         self._worker = threading.Thread(target=self._serve, name='planner-worker', daemon=True)
         self._worker.start()
+        self._intake = threading.Thread(target=self._take_requests, name='planner-intake',
+                                        daemon=True)
+        self._intake.start()
         self._goals = GoalStream(self, _Job)
         self.create_subscription(PointStamped, 'goal', self._goals.on_goal, 10)
         self.create_subscription(RolloutStatus, 'rollout_status',
@@ -362,8 +375,6 @@ class PlannerNode(Node):
             self._publish(job, outcome)
             return job
         self._queue.put(job)
-        if threading.current_thread() is not self._worker:
-            self._requests.wake()
         return job
 
     def _awaitable(self, job):
@@ -423,27 +434,15 @@ class PlannerNode(Node):
         return result
 
     # ------------------------------------------------------------------ the worker
-    def _next_job(self):
-        """
-        Return the next job, taking the topic's requests that have arrived into the queue.
-
-        Topic requests join the queue as they are taken, so requests of every source are
-        served in the order they reached the planner.
-        """
-        while True:
-            if self._stopping.is_set() or not self.context.ok():
-                return self._queue.get()    # close() queues the end marker
-            waiting = not self._queue.empty()
-            for msg in self._requests.wait(0.0 if waiting else None):
+    def _take_requests(self):
+        """Queue the topic's requests as they arrive, until the node closes."""
+        while not self._stopping.is_set() and self.context.ok():
+            for msg in self._requests.wait(None):
                 self._submit(_Job(msg, 'topic'))
-            try:
-                return self._queue.get_nowait()
-            except queue.Empty:
-                continue
 
     def _serve(self):
         while True:
-            job = self._next_job()
+            job = self._queue.get()
             if job is None:
                 return
             started = time.perf_counter()
@@ -561,10 +560,11 @@ class PlannerNode(Node):
                 job.finish(PlanOutcome.failure(job.request.request_id,
                                                convert.STATUS_INTERNAL_ERROR,
                                                'the planner is shutting down'))
-        self._queue.put(None)
         self._requests.wake()
+        self._intake.join(timeout=5.0)
+        self._queue.put(None)
         self._worker.join(timeout=5.0)
-        if not self._worker.is_alive():
+        if not self._intake.is_alive():
             self._requests.destroy()
 
 
