@@ -27,9 +27,11 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
 def test_requests_from_four_clients_all_answered_once(tmp_path, ros_env):
-    report = soak.request_run(requests=200, clients=4, warmup=40, timeout=120.0,
+    # 2,400 at once: more than a history of 1000 holds while the planner solves (with
+    # plan_request's depth at 1000 this lost requests), fewer than max_queue.
+    report = soak.request_run(requests=2400, clients=4, warmup=40, timeout=120.0,
                               workdir=tmp_path, env=ros_env)
-    assert report['answered'] == report['requests'] == 200, report
+    assert report['answered'] == report['requests'] == 2400, report
     assert report['lost'] == report['duplicated'] == report['wrong'] == 0, report
     assert report['planner_rss_kib']['growth'] <= 0.10, report
     assert report['ok'] and report['planner_exit_code'] == 0, report
