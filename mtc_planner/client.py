@@ -318,7 +318,9 @@ class PlannerClient:
     namespace : str
         Namespace of the planner's topics relative to the node's ('' : the node's own).
     qos_depth : int
-        History depth of both endpoints (reliable, volatile, as the planner's).
+        History depth of both endpoints (reliable, volatile, as the planner's). Answers that
+        arrive while no thread waits are kept in the subscription's history, this many at
+        most (other clients' answers count too; the oldest go first).
 
     """
 
