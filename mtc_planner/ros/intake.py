@@ -4,19 +4,19 @@
 A subscription read by a thread of its own, outside the node's executor.
 
 An rclpy executor rebuilds its wait set from every entity of its nodes on each spin (the
-planner has 19: its subscriptions, timers, the parameter and ``compute_plan`` services and
-the action server's waitables), in Python, and then hands a message to a callback; for the
-planner's requests that cost about 0.9 ms between the message's arrival and the callback,
-and a further 0.6 ms to pass the request to the worker thread (``make bench``, latency
-section, before this module). :class:`ThreadSubscription` keeps one subscription out of the
-executor's wait set and lets the thread that serves it wait on that subscription alone, in a
-wait set of two entities built once, so that a message reaches the thread that acts on it
-with one wake-up.
+planner had 29: 3 subscriptions, a timer, the parameter and ``compute_plan`` services, the
+action server and the endpoints' QoS event handlers), in Python, and then hands a message to
+a callback; for the planner's requests that cost about 0.9 ms between the message's arrival
+and the callback, and a further 0.6 ms to pass the request to the worker thread (``make
+bench``, latency section, before this module). :class:`ThreadSubscription` keeps one
+subscription out of the executor's wait set and lets the thread that serves it wait on that
+subscription alone, in a wait set of two entities built once, so that a message reaches the
+thread that acts on it with one wake-up.
 
 It uses what ``rclpy.wait_for_message`` uses (``_rclpy.WaitSet``, ``take_message``), plus a
 callback group that no executor may run, so the subscription is on the graph (with its QoS,
 remaps and namespace) but never in an executor's wait set. A guard condition of its own lets
-other threads wake the waiting thread (new work queued, or shutdown).
+another thread wake the waiting one (the planner's stop).
 """
 
 from __future__ import annotations
