@@ -4,9 +4,12 @@
 The DDS environment of the package's processes: local discovery and the Fast DDS profile.
 
 The profile is checked as Fast DDS reads it: a real rclpy process loads it without a parser
-error, and the same process loading broken copies reports them (so the check can fail).
+error, and the same process loading broken copies reports them (so the check can fail). The
+writers' heartbeat period is checked by what it does: the time a reliable stream takes to
+repair the samples a lagging reader's transport dropped (``repair_probe.py``).
 """
 
+from pathlib import Path
 import random
 import subprocess
 import sys
@@ -49,13 +52,17 @@ def _duration_ns(element):
     return int(element.find('f:sec', NS).text) * 10**9 + int(element.find('f:nanosec', NS).text)
 
 
-def test_profile_sets_the_announcement_period_only():
+def test_profile_sets_the_announcement_and_heartbeat_periods_only():
     root = ET.parse(dds_env.FASTDDS_PROFILE).getroot()
     participant = root.find('f:participant', NS)
     assert participant.get('is_default_profile') == 'true'
     lease = participant.find('f:rtps/f:builtin/f:discovery_config/f:leaseAnnouncement', NS)
     assert _duration_ns(lease) == 250_000_000
-    assert [child.tag.split('}')[1] for child in root] == ['participant']
+    writer = root.find('f:data_writer', NS)
+    assert writer.get('is_default_profile') == 'true'
+    assert _duration_ns(writer.find('f:times/f:heartbeatPeriod', NS)) == 100_000_000
+    assert [child.tag.split('}')[1] for child in root] == ['participant', 'data_writer']
+    assert [child.tag.split('}')[1] for child in writer] == ['times']
 
 
 def _node_output(env):
@@ -84,3 +91,29 @@ def test_profile_is_installed_with_the_package():
     assert files('mtc_planner.ros').joinpath('fastdds_profile.xml').is_file()
     setup = (dds_env.FASTDDS_PROFILE.parents[2] / 'setup.py').read_text()
     assert "package_data={'mtc_planner.ros': ['fastdds_profile.xml']}" in setup
+
+
+def _repair_time(env):
+    """Run repair_probe.py with 1,000 samples; return its repair time, s."""
+    probe = Path(__file__).with_name('repair_probe.py')
+    proc = subprocess.run([sys.executable, str(probe), '1000'], env=env, capture_output=True,
+                          text=True, timeout=90)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return float(proc.stdout.split()[-1])
+
+
+@pytest.mark.ros
+def test_lost_samples_are_repaired_at_the_profiles_heartbeat_period(tmp_path):
+    # Measured on this machine: 0.26 to 0.36 s with the profile's 0.1 s period, 6.11 to
+    # 6.16 s with Fast DDS's 3 s (the repair waits for a heartbeat, so never under 3 s).
+    env = dds_env.local_ros_env(base=_bare_env())
+    repaired = _repair_time(env)
+    assert repaired < 2.0
+    # The control: the same profile without the data_writer element, Fast DDS's 3 s.
+    ET.register_namespace('', NS['f'])
+    root = ET.parse(dds_env.FASTDDS_PROFILE).getroot()
+    root.remove(root.find('f:data_writer', NS))
+    default = tmp_path / 'participant_only.xml'
+    ET.ElementTree(root).write(default)
+    env[dds_env.PROFILE_VARIABLE] = str(default)
+    assert _repair_time(env) > 2.9 > repaired
