@@ -92,6 +92,52 @@ def measure(fn, repeats: int, budget_s: float = 10.0, warmup: int = 1, min_repea
     return summary(times), value
 
 
+def measure_interleaved(fns, repeats: int, budget_s: float = 10.0, warmup: int = 1,
+                        min_repeats: int = 3):
+    """
+    Time several functions in alternation; return their summaries and the per-round ratios.
+
+    A ratio of two medians measured one after the other follows the host's speed, which
+    drifts by a third within minutes on this machine; calls in alternation share it.
+
+    Parameters
+    ----------
+    fns : sequence of callable
+        Called without arguments, in this order, once per round.
+    repeats : int
+        Rounds wanted.
+    budget_s : float
+        Wall-time budget, s: fewer rounds (but at least ``min_repeats``) when slow.
+    warmup : int
+        Untimed rounds first.
+    min_repeats : int
+        Fewest timed rounds.
+
+    Returns
+    -------
+    summaries : list of dict
+        :func:`summary` of each function's times.
+    ratios : ndarray, shape (len(fns) - 1, rounds)
+        Each round's time of ``fns[k + 1]`` over that of ``fns[0]``.
+
+    """
+    for _ in range(warmup):
+        for fn in fns:
+            fn()
+    times = [[] for _ in fns]
+    gc.collect()
+    start = time.perf_counter()
+    while len(times[0]) < repeats:
+        for fn, out in zip(fns, times):
+            t0 = time.perf_counter()
+            fn()
+            out.append(time.perf_counter() - t0)
+        if len(times[0]) >= min_repeats and time.perf_counter() - start > budget_s:
+            break
+    arr = np.asarray(times)
+    return [summary(x) for x in arr], arr[1:] / arr[0]
+
+
 def profile_top(fn, calls: int = 20, top: int = 6) -> list:
     """
     Profile ``calls`` calls of ``fn`` with cProfile; return the heaviest functions.

@@ -40,8 +40,8 @@ from mtc_planner.core.mtc import METHODS, plan_min_torque_change, solver_for, wa
 from mtc_planner.core.problem import MovementProblem
 
 from bench.harness import (bench_problem, BENCH_MOVEMENTS, free_posture_problem,
-                           hand_path_difference_mm, measure, profile_top, summary,
-                           sweep_problem, three_link_problem, via_problem)
+                           hand_path_difference_mm, measure, measure_interleaved, profile_top,
+                           summary, sweep_problem, three_link_problem, via_problem)
 
 __all__ = ['reference', 'check_solution', 'project_rows', 'breakdown', 'baseline_rows',
            'scaling',
@@ -325,6 +325,16 @@ def _free_posture_row(repeats, budget_s, with_casadi):
            **check_solution(fixed, res, reference(fixed))}
     if row['same_problem']:
         row['time'], _ = measure(solve, repeats=repeats, budget_s=budget_s)
+        # Issue 17's ratio, from calls in alternation with the two-link joint movement of
+        # the 'links' rows: the two rows' medians are taken seconds apart, as the host's
+        # speed drifts.
+        two = _quiet(lambda p=three_link_problem(2): plan_min_torque_change(p))
+        (t2, t3), ratios = measure_interleaved([two, solve], repeats=repeats,
+                                               budget_s=2 * budget_s)
+        row['against_two_link'] = {'two_link': t2, 'three_link': t3,
+                                   'ratio_median': float(np.median(ratios[0])),
+                                   'ratio_q1': float(np.percentile(ratios[0], 25)),
+                                   'ratio_q3': float(np.percentile(ratios[0], 75))}
     if with_casadi:
         from bench.baselines.casadi_collocation import HermiteSimpson
 

@@ -128,18 +128,32 @@ def _solver_targets(res) -> list:
 
 
 def _redundant_targets(scaling) -> list:
-    """Issue 17: the three-link hand goal (posture free) against the two-link joint solve."""
+    """
+    Issue 17: the three-link hand goal (posture free) against the two-link joint solve.
+
+    The ratio is the median of per-round ratios of the two solves called in alternation
+    (``against_two_link``), or, in results without it, the ratio of the two rows' medians.
+    """
     three = next((r for r in scaling if r.get('axis') == 'links, posture free'), None)
     two = next((r for r in scaling if r.get('axis') == 'links' and r.get('value') == 2), None)
-    t3, t2 = _median(three), _median(two)
-    ratio = None if t3 is None or t2 is None else t3 / t2
+    t3 = _median(three)
+    paired = (three or {}).get('against_two_link')
+    if paired:
+        ratio = paired['ratio_median']
+        t2 = paired['two_link']['median_ms']
+        pair_t3 = paired['three_link']['median_ms']
+        how = (f'in alternation: {pair_t3:.2f} ms against {t2:.2f} ms, per-round ratio '
+               f'quartiles {paired["ratio_q1"]:.2f} to {paired["ratio_q3"]:.2f}')
+    else:
+        t2 = _median(two)
+        ratio = None if t3 is None or t2 is None else t3 / t2
+        how = '' if ratio is None else f'{t3:.2f} ms against {t2:.2f} ms'
     limit = _solver_limit(three)
     return [_row(f'three-link free-posture solve <= {REDUNDANT_TARGET_MS} ms', t3,
                  None if t3 is None else bool(t3 <= REDUNDANT_TARGET_MS), limit, 'ms'),
             _row(f'three-link free-posture solve <= {REDUNDANT_FACTOR:g} x the two-link solve',
                  ratio, None if ratio is None else bool(ratio <= REDUNDANT_FACTOR),
-                 f'{t3:.2f} ms against {t2:.2f} ms; {limit}' if ratio else 'no measurement',
-                 'x')]
+                 f'{how}; {limit}' if ratio else 'no measurement', 'x')]
 
 
 #: Issue 15's targets, ms (sequential torque-change requests to fresh planner processes).

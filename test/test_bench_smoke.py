@@ -133,6 +133,30 @@ def test_summary_quartiles():
         pytest.approx((3.0, 2.0, 4.0, 1.0, 5.0))
 
 
+def test_interleaved_timing_pairs_the_rounds():
+    calls = []
+    (first, second), ratios = harness.measure_interleaved(
+        [lambda: calls.append('a'), lambda: calls.append('b')], repeats=4, warmup=1)
+    assert calls == ['a', 'b'] * 5
+    assert first['repeats'] == second['repeats'] == 4 and ratios.shape == (1, 4)
+
+
+def test_redundant_ratio_verdict_prefers_the_alternating_measurement():
+    two = {'axis': 'links', 'value': 2, 'time': harness.summary([0.4e-3])}
+    three = {'axis': 'links, posture free', 'value': 3, 'time': harness.summary([1.8e-3])}
+    # Rows timed apart: 1.8 / 0.4 = 4.5, missed.
+    assert verdicts._redundant_targets([two, three])[1]['met'] is False
+    three['against_two_link'] = {'two_link': harness.summary([0.6e-3]),
+                                 'three_link': harness.summary([1.9e-3]),
+                                 'ratio_median': 3.1, 'ratio_q1': 3.0, 'ratio_q3': 3.3}
+    rows = verdicts._redundant_targets([two, three])
+    assert rows[1]['measured'] == 3.1 and rows[1]['met'] is True
+    assert rows[0]['measured'] == pytest.approx(1.8) and rows[0]['met'] is True
+    three['against_two_link']['ratio_median'] = 4.2
+    missed = verdicts._redundant_targets([two, three])[1]
+    assert missed['met'] is False and 'in alternation' in missed['limit']
+
+
 def _results(free_ms, casadi_ms):
     row = {'movement': 'free', 'method': 'msn', 'backend': 'numba', 'nit': 3, 'samples': 501,
            'path_diff_mm': 1e-4, 'same_problem': True, 'time': harness.summary([free_ms / 1e3])}
@@ -212,6 +236,7 @@ def test_simulator_executes_the_profile():
 def test_scaling_row_of_the_free_posture_agrees_with_both_references():
     row = solvers._free_posture_row(repeats=1, budget_s=0.1, with_casadi=True)
     assert row['same_problem'] and row['path_diff_mm'] < 0.01
+    assert row['against_two_link']['ratio_median'] > 1.0
     assert row['casadi']['same_problem'] and row['casadi']['path_diff_mm'] < 0.01
 
 
