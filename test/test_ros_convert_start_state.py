@@ -86,6 +86,27 @@ def test_mtc_request_sends_the_start_state():
         cli.request_from_args(args, 'r')
 
 
+def test_mtc_request_takes_the_links_of_a_start_state_from_its_length():
+    from mtc_planner.cli import request as cli
+
+    # Without --arm the planner's arm is not known here: nine numbers are three joints, and
+    # the planner node judges them against its own arm.
+    state = ['0.3', '1.2', '0.4', '0.1', '-0.2', '0.0', '1.5', '0.6', '0.1']
+    args = cli.build_parser().parse_args(['--start-state', *state, '--goal', '0.2', '0.45',
+                                          '--duration', '1.0'])
+    msg = cli.request_from_args(args, 'r')
+    assert list(msg.start_state.position) == [0.3, 1.2, 0.4]
+    assert list(msg.start_state.velocity) == [0.1, -0.2, 0.0]
+    assert list(msg.start_state.effort) == [1.5, 0.6, 0.1]
+    with pytest.raises(convert.RequestError, match='start_state.position must have 2'):
+        convert.plan_spec_from_request(msg, DEFAULTS)
+    # A count no arm has is refused here, naming the option.
+    args = cli.build_parser().parse_args(['--start-state', *state[:7], '--goal', '0.2', '0.45',
+                                          '--duration', '1.0'])
+    with pytest.raises(Exception, match='--start-state: expected 6 numbers'):
+        cli.request_from_args(args, 'r')
+
+
 def test_a_node_predicted_start_state_takes_precedence():
     state = np.array([0.2, 1.4, -0.5, 0.7, 0.1, 0.3])
     p = convert.plan_spec_from_request(_request(), DEFAULTS, start_joints=[0.0, 1.0],

@@ -87,7 +87,7 @@ def request_from_args(args, request_id):
                       sample_period=float(args.dt), elbow=args.elbow or '',
                       method=args.method or '', payload_mass=float(args.payload),
                       spring_stiffness=float(args.spring_k or 0.0))
-    n = len(params.mass) if args.arm else 2
+    n = len(params.mass) if args.arm else _links_of_start_state(args.start_state)
     error = start_error(args, n)
     if error:
         raise _UsageError(error)
@@ -120,6 +120,20 @@ def request_from_args(args, request_id):
         for name, value in params.to_dict().items():
             setattr(msg.arm, name, value)
     return msg
+
+
+def _links_of_start_state(state):
+    """
+    Return the joints a ``--start-state`` gives without ``--arm``: the planner's arm, unknown.
+
+    Its 3n numbers say n (the planner node checks n against its own arm and answers with a
+    status naming the field); with no state, or a count no arm has, two links, so that the
+    message names the count the Table 1 arm needs.
+
+    """
+    if state is None or len(state) % 3 or len(state) < 6:
+        return 2
+    return len(state) // 3
 
 
 def _load_arm(path):
