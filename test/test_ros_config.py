@@ -63,3 +63,15 @@ def test_launch_file_compiles_and_uses_the_package_config():
         assert executable in strings and executable in scripts
     for config in ('planner.yaml', 'arm_sim.yaml'):
         assert config in strings and (root / 'config' / config).is_file()
+    # arm:=FILE: declared, and loaded after each node's own file (the three-link arm's file,
+    # named in the docstring, is in the package's config).
+    assert 'arm' in strings and 'arm:=three_link.yaml' in ast.get_docstring(tree)
+    assert (root / 'config' / 'three_link.yaml').is_file()
+    nodes = next(f for f in tree.body if isinstance(f, ast.FunctionDef) and f.name == '_nodes')
+    lists = [kw.value for call in ast.walk(nodes) if isinstance(call, ast.Call)
+             for kw in call.keywords if kw.arg == 'parameters']
+    with_arm = [lst for lst in lists if any(isinstance(e, ast.Starred) and e.value.id == 'extra'
+                                            for e in lst.elts)]
+    assert len(with_arm) == 3
+    for lst in with_arm:
+        assert isinstance(lst.elts[0], ast.Call) and isinstance(lst.elts[1], ast.Starred)
