@@ -16,6 +16,7 @@ from mtc_planner.core.handover import (
     NS_PER_S,
     ScheduledProfile,
     handover_time,
+    plays_after,
     predict_handover,
     torque_schedule,
 )
@@ -69,6 +70,30 @@ def test_prediction_through_a_scheduled_hand_over_and_after_the_end(movement):
                             START_NS + (k_s + 300 + 200) * MS, [first, second])
     np.testing.assert_allclose(late.state, hold.states[-1], rtol=0, atol=1e-10)
     assert late.playing == ''
+
+
+def test_a_measurement_at_a_hand_over_is_predicted_under_the_new_profile(movement):
+    # The simulator publishes its state at a hand-over as the old profile's last sample: the
+    # profile starting at that very time must still be played from it (before, the goal
+    # stream left it out, predicted the old torques on, and the simulator refused the next
+    # goal's profile: 6 of 200 goals at a 40 ms lead in the goal benchmark).
+    arm, result, states = movement
+    first = ScheduledProfile(START_NS, result.t, result.torques, 'first')
+    k_s = 300
+    t2 = np.arange(0, 301) * 1e-3
+    z2 = result.torques[k_s] + np.outer(t2, [0.4, -0.3])
+    second = ScheduledProfile(START_NS + k_s * MS, t2, z2, 'second')
+    run = simulate(arm, states[k_s], t2, z2)
+    at = START_NS + k_s * MS
+    chosen = [p for p in (first, second) if plays_after(p, 'first', at)]
+    assert chosen == [first, second]
+    hand_over = predict_handover(arm, states[k_s], at, at + 48 * MS, chosen)
+    np.testing.assert_allclose(hand_over.state, run.states[48], rtol=0, atol=1e-11)
+    assert hand_over.playing == 'second'
+    # One tick later the sample is the new profile's, and the old one is over.
+    assert [p for p in (first, second) if plays_after(p, 'second', at + MS)] == [second]
+    # A profile that started before a sample of another one is not played after it.
+    assert not plays_after(first, 'second', at)
 
 
 def test_an_arm_at_rest_stays_in_its_rest_state():

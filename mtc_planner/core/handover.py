@@ -27,7 +27,7 @@ import numpy as np
 from mtc_planner.core.plant import PlantLimits, simulate
 
 __all__ = ['ScheduledProfile', 'HandOver', 'handover_time', 'torque_schedule',
-           'predict_handover', 'NS_PER_S']
+           'plays_after', 'predict_handover', 'NS_PER_S']
 
 NS_PER_S = 1_000_000_000
 
@@ -186,6 +186,29 @@ def torque_schedule(profiles: Sequence[ScheduledProfile], held, t_ns) -> np.ndar
                                                    profile.z[:, j])
                                          for j in range(profile.z.shape[1])])
     return out
+
+
+def plays_after(profile: ScheduledProfile, frame_id: str, measured_ns: int) -> bool:
+    """
+    Return whether the arm plays ``profile`` from a measured state on.
+
+    It does when the measurement belongs to it (the sample's frame_id is its id) or when it
+    starts at or after the measurement. A profile starting exactly at the sample's time is
+    played from there although the sample carries its predecessor's id: the simulator's
+    state at a hand-over ends the old profile and starts the new one, and is published as
+    the old one's last sample.
+
+    Parameters
+    ----------
+    profile : ScheduledProfile
+        A profile sent to the arm.
+    frame_id : str
+        The measured sample's header.frame_id (the profile it was played under).
+    measured_ns : int
+        The sample's arm time, ns.
+
+    """
+    return profile.profile_id == frame_id or profile.start_ns >= int(measured_ns)
 
 
 def predict_handover(arm, measured, measured_ns: int, time_ns: int,

@@ -46,6 +46,7 @@ from mtc_planner.core.handover import (
     NS_PER_S,
     ScheduledProfile,
     handover_time,
+    plays_after,
     predict_handover,
 )
 from mtc_planner.ros import convert
@@ -325,9 +326,9 @@ class GoalStream:
         with self._lock:
             executing = list(self._executing)
         # What the arm plays from the measurement on: the profile it belongs to, then those
-        # scheduled after it.
-        relevant = [e for e in executing if e.profile.profile_id == sample.frame_id
-                    or e.profile.start_ns > sample.stamp_ns]
+        # scheduled from its time on (one starting at that very sample included).
+        relevant = [e for e in executing
+                    if plays_after(e.profile, sample.frame_id, sample.stamp_ns)]
         arm = self._arm(cfg)
         try:
             hand_over = predict_handover(arm, x_m, sample.stamp_ns, t_h,
