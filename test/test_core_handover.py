@@ -50,18 +50,28 @@ def test_prediction_equals_the_plants_simulation_mid_movement(movement):
         assert hand_over.playing == 'a' and hand_over.horizon == pytest.approx((k_h - k_m) / 1e3)
 
 
-def test_prediction_through_a_scheduled_hand_over_and_after_the_end(movement):
+def _two_profiles(movement, k_s=300):
+    """
+    Return the movement's profile, a second one from its sample k_s on, and the arm's run.
+
+    The second has the first's torque at its start, then a ramp for 0.3 s; the run is the
+    plant's simulation of it from the first's state there.
+    """
     arm, result, states = movement
     first = ScheduledProfile(START_NS, result.t, result.torques, 'first')
-    # A second profile from sample 300 of the first on: the same torque there, then a ramp.
-    k_s = 300
     t2 = np.arange(0, 301) * 1e-3
     z2 = result.torques[k_s] + np.outer(t2, [0.4, -0.3])
     second = ScheduledProfile(START_NS + k_s * MS, t2, z2, 'second')
-    run = simulate(arm, states[k_s], t2, z2)
+    return first, second, simulate(arm, states[k_s], t2, z2)
+
+
+def test_prediction_through_a_scheduled_hand_over_and_after_the_end(movement):
+    arm, _, states = movement
+    k_s = 300
+    first, second, run = _two_profiles(movement, k_s)
     # ... and 200 ms beyond its end, holding its last torque.
     hold_t = np.arange(0, 201) * 1e-3
-    hold = simulate(arm, run.states[-1], hold_t, np.tile(z2[-1], (hold_t.size, 1)))
+    hold = simulate(arm, run.states[-1], hold_t, np.tile(second.z[-1], (hold_t.size, 1)))
     hand_over = predict_handover(arm, states[100], START_NS + 100 * MS,
                                  START_NS + (k_s + 150) * MS, [first, second])
     np.testing.assert_allclose(hand_over.state, run.states[150], rtol=0, atol=1e-11)
@@ -77,13 +87,9 @@ def test_a_measurement_at_a_hand_over_is_predicted_under_the_new_profile(movemen
     # profile starting at that very time must still be played from it (before, the goal
     # stream left it out, predicted the old torques on, and the simulator refused the next
     # goal's profile: 6 of 200 goals at a 40 ms lead in the goal benchmark).
-    arm, result, states = movement
-    first = ScheduledProfile(START_NS, result.t, result.torques, 'first')
+    arm, _, states = movement
     k_s = 300
-    t2 = np.arange(0, 301) * 1e-3
-    z2 = result.torques[k_s] + np.outer(t2, [0.4, -0.3])
-    second = ScheduledProfile(START_NS + k_s * MS, t2, z2, 'second')
-    run = simulate(arm, states[k_s], t2, z2)
+    first, second, run = _two_profiles(movement, k_s)
     at = START_NS + k_s * MS
     chosen = [p for p in (first, second) if plays_after(p, 'first', at)]
     assert chosen == [first, second]
