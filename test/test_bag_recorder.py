@@ -81,36 +81,43 @@ SAMPLES = textwrap.dedent('''
         return int(message.data.split()[1]) if topic == '/chatter' else message.header.stamp.sec
 ''')
 
+# The talker stops the way the package's nodes do (ros/runner.py: a flag set by SIGINT, a
+# watchdog ending the process 1.7 s later whatever its clean-up does): with rclpy's own
+# signal handling, one fresh-clone run saw it not stop within 10 s of SIGINT.
 TALKER = SAMPLES + textwrap.dedent('''
-    import sys, time
+    import time
     import rclpy
-    from rclpy.executors import ExternalShutdownException
     from rclpy.qos import (DurabilityPolicy, QoSProfile, ReliabilityPolicy,
                            qos_profile_sensor_data)
+    from mtc_planner.ros.runner import run_node
 
-    rclpy.init()
-    node = rclpy.create_node('bag_talker')
-    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    node.create_publisher(PlanResult, 'plan_result', latched).publish(plan_result())
-    publishers = {topic: node.create_publisher(
-        kind, topic, qos_profile_sensor_data if mode == 'best_effort' else QoSProfile(depth=COUNT))
-        for topic, (kind, mode) in STREAMS.items()}
-    deadline = time.monotonic() + 30.0
-    while any(p.get_subscription_count() == 0 for p in publishers.values()):
-        if time.monotonic() > deadline:
-            sys.exit(3)
-        rclpy.spin_once(node, timeout_sec=0.02)
-    for i in range(COUNT):
-        for topic, publisher in publishers.items():
-            publisher.publish(stream_message(topic, i))
-        time.sleep(0.005)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    node.destroy_node()
-    rclpy.try_shutdown()
+    publishers = {}
+
+    def make_node():
+        node = rclpy.create_node('bag_talker')
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        node.create_publisher(PlanResult, 'plan_result', latched).publish(plan_result())
+        publishers.update({topic: node.create_publisher(
+            kind, topic,
+            qos_profile_sensor_data if mode == 'best_effort' else QoSProfile(depth=COUNT))
+            for topic, (kind, mode) in STREAMS.items()})
+        return node
+
+    def start(node):
+        # Every stream once its subscriber (the recorder) has matched; False: exit code 2.
+        deadline = time.monotonic() + 30.0
+        while any(p.get_subscription_count() == 0 for p in publishers.values()):
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0.02)    # discovery runs in DDS's threads: nothing to spin
+        for i in range(COUNT):
+            for topic, publisher in publishers.items():
+                publisher.publish(stream_message(topic, i))
+            time.sleep(0.005)
+        return True
+
+    run_node('bag_talker', make_node, start=start)
 ''')
 
 samples = {}
