@@ -11,8 +11,9 @@ come only when a heartbeat of the writer makes the reader ask for them: the time
 the writers' heartbeat period (Fast DDS's default 3 s; the package profile's 0.1 s). Both
 processes take the Fast DDS profile and the domain from the environment.
 
-``python repair_probe.py --reader N`` is the reader: it prints ``ready`` once subscribed and
-``done`` once it has N samples.
+``python repair_probe.py --reader N`` is the reader: it prints ``ready`` once subscribed,
+``matched`` once it has matched the writer, ``first`` at the writer's first sample (sent
+before the reader is stopped) and ``done`` once it has the N after it.
 """
 
 import os
@@ -32,18 +33,25 @@ MATCH_TIMEOUT = 30.0
 
 
 def reader(count):
-    """Count samples; report once subscribed and once `count` have come."""
+    """Count samples; report once subscribed, once matched, at the first and at the last."""
     rclpy.init()
     node = rclpy.create_node('repair_probe_reader')
     received = [0]
 
     def on_sample(_data):
         received[0] += 1
-        if received[0] == count:
-            print('done', flush=True)
+        if received[0] in (1, count + 1):
+            print('first' if received[0] == 1 else 'done', flush=True)
 
-    node.create_subscription(JointState, TOPIC, on_sample, QOS, raw=True)
+    sub = node.create_subscription(JointState, TOPIC, on_sample, QOS, raw=True)
     print('ready', flush=True)
+
+    def matched():
+        if sub.get_publisher_count() >= 1:
+            print('matched', flush=True)
+            timer.cancel()
+
+    timer = node.create_timer(0.02, matched)
     rclpy.spin(node)
 
 
@@ -58,14 +66,21 @@ def writer(count):
         node = rclpy.create_node('repair_probe_writer')
         pub = node.create_publisher(JointState, TOPIC, QOS)
         deadline = time.monotonic() + MATCH_TIMEOUT
-        while pub.get_subscription_count() < 1 or node.count_publishers(TOPIC) < 1:
+        while pub.get_subscription_count() < 1:
             if time.monotonic() > deadline:
                 raise RuntimeError('the reader did not match')
-            rclpy.spin_once(node, timeout_sec=0.05)
-        # Matched on this side; the reader's side matches on the same discovery exchange,
-        # and a sample it has not matched for yet is repaired like any other.
-        os.kill(proc.pid, signal.SIGSTOP)
+            time.sleep(0.02)
+        # Both sides matched and one sample delivered before the reader stops. A reader
+        # that matches the writer only after it goes on asks for everything at once (its
+        # first acknowledgement), without a heartbeat: one CI run measured 0.31 s so with
+        # Fast DDS's 3 s period.
+        if proc.stdout.readline().strip() != 'matched':
+            raise RuntimeError('the reader did not match the writer')
         msg = JointState(name=['shoulder', 'elbow'], position=[0.0, 1.0])
+        pub.publish(msg)
+        if proc.stdout.readline().strip() != 'first':
+            raise RuntimeError('the reader did not receive the first sample')
+        os.kill(proc.pid, signal.SIGSTOP)
         for _ in range(count):
             pub.publish(msg)
         start = time.monotonic()

@@ -104,11 +104,12 @@ def _repair_time(env):
 
 @pytest.mark.ros
 def test_lost_samples_are_repaired_at_the_profiles_heartbeat_period(tmp_path):
-    # Measured on this machine: 0.26 to 0.36 s with the profile's 0.1 s period, 6.11 to
-    # 6.16 s with Fast DDS's 3 s (the repair waits for a heartbeat, so never under 3 s).
+    # Measured on this machine: 0.15 to 0.36 s with the profile's 0.1 s period; 3.0 or
+    # 6.0 s with Fast DDS's 3 s (the writer's heartbeat timer runs from its burst, so a
+    # repair comes at least about 2.95 s after the reader goes on). Bounds between both.
     env = dds_env.local_ros_env(base=_bare_env())
     repaired = _repair_time(env)
-    assert repaired < 2.0
+    assert repaired < 1.5
     # The control: the same profile without the data_writer element, Fast DDS's 3 s.
     ET.register_namespace('', NS['f'])
     root = ET.parse(dds_env.FASTDDS_PROFILE).getroot()
@@ -116,4 +117,4 @@ def test_lost_samples_are_repaired_at_the_profiles_heartbeat_period(tmp_path):
     default = tmp_path / 'participant_only.xml'
     ET.ElementTree(root).write(default)
     env[dds_env.PROFILE_VARIABLE] = str(default)
-    assert _repair_time(env) > 2.9 > repaired
+    assert _repair_time(env) > 2.0 > repaired
