@@ -236,7 +236,10 @@ def test_simulator_executes_the_profile():
 def test_scaling_row_of_the_free_posture_agrees_with_both_references():
     row = solvers._free_posture_row(repeats=1, budget_s=0.1, with_casadi=True)
     assert row['same_problem'] and row['path_diff_mm'] < 0.01
-    assert row['against_two_link']['ratio_median'] > 1.0
+    # The alternating measurement is there (its values are timings: judged in make bench).
+    paired = row['against_two_link']
+    assert paired['two_link']['repeats'] == paired['three_link']['repeats'] >= 1
+    assert paired['ratio_q1'] <= paired['ratio_median'] <= paired['ratio_q3']
     assert row['casadi']['same_problem'] and row['casadi']['path_diff_mm'] < 0.01
 
 
