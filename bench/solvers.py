@@ -125,9 +125,12 @@ def _applicable(problem, method) -> str:
     return ''
 
 
-def project_rows(keys, repeats: int, budget_s: float, profile: bool = True) -> list:
+def project_rows(keys, repeats: int, budget_s: float, profile: bool = True,
+                 methods=tuple(METHODS)) -> list:
     """
     Check and time the project's solvers on the movements ``keys``, on this process's backend.
+
+    ``methods`` are the solvers to run (default all: ``msn`` and the paper's ``shooting``).
 
     Returns
     -------
@@ -143,7 +146,7 @@ def project_rows(keys, repeats: int, budget_s: float, profile: bool = True) -> l
         problem = bench_problem(key)
         ref = reference(problem)
         build, _ = measure(lambda: bench_problem(key), repeats=min(repeats, 50), budget_s=1.0)
-        for method in METHODS:
+        for method in methods:
             why = _applicable(problem, method) or too_slow.get(method, '')
             if why:
                 rows.append({'movement': key, 'method': method, 'skipped': why})

@@ -82,12 +82,19 @@ def test_the_check_rejects_another_problem(free):
     assert check['ct_rel_diff'] > solvers.CT_RTOL
 
 
-def test_project_rows_check_before_timing():
-    rows = solvers.project_rows(['free'], repeats=2, budget_s=0.1, profile=False)
-    methods = {r['method']: r for r in rows}
-    assert methods['msn']['same_problem'] and methods['msn']['path_diff_mm'] < 0.01
-    assert methods['msn']['time']['repeats'] >= 1
-    assert methods['shooting']['same_problem']
+def test_project_rows_check_before_timing(monkeypatch):
+    rows = solvers.project_rows(['free'], repeats=2, budget_s=0.1, profile=False,
+                                methods=('msn',))
+    assert [r['method'] for r in rows] == ['msn']
+    assert rows[0]['same_problem'] and rows[0]['path_diff_mm'] < 0.01
+    assert rows[0]['time']['repeats'] >= 1
+    # A method slower than _SLOW_S is timed once and skipped on the next movements (the
+    # paper's shooting, about 13 s a solve: checked against msn in test_core_mtc_solvers).
+    monkeypatch.setattr(solvers, '_SLOW_S', 0.0)
+    rows = solvers.project_rows(['free', 'spring'], repeats=5, budget_s=0.1, profile=False,
+                                methods=('msn',))
+    assert rows[0]['same_problem'] and rows[0]['time']['repeats'] == 1
+    assert 'not repeated' in rows[1]['skipped']
 
 
 def test_breakdown_parts_add_up(free):

@@ -198,3 +198,20 @@ def test_warmup_then_bad_input_still_names_the_argument():
         simulate(arm, x0, t, np.full((3, 2), 0.5))
     with pytest.raises(ValueError, match='^x0 and z must be finite'):
         simulate(arm, x0, t, np.r_[[[0.0, 0.0]], np.full((2, 2), np.nan)])
+
+
+def test_read_only_arrays_use_the_warmed_up_kernels():
+    # numba compiles a kernel again for a read-only argument, outside the cache that
+    # tools/compile_kernels.py fills: a fresh clone's first learning run spent 24 s so.
+    from mtc_planner.core import plant
+    warmup()
+    kernels = (plant._integrate_nb, plant._profile_valid_nb, plant._guarded_nb)
+    compiled = [len(k.signatures) for k in kernels]
+    arm = ARMS['free']
+    x0, t, z = _random_case(np.random.default_rng(7), arm)
+    frozen = [a.copy() for a in (x0, t, z)]
+    for a in frozen:
+        a.flags.writeable = False
+    assert np.array_equal(simulate(arm, *frozen, backend='numba').states,
+                          simulate(arm, x0, t, z, backend='numba').states)
+    assert [len(k.signatures) for k in kernels] == compiled

@@ -250,10 +250,13 @@ def _check_dt(dt) -> float:
 
 def _valid_profile(n: int, x0, t, z) -> Optional[tuple]:
     """Return :func:`_check_profile`'s arrays, C-contiguous, if it would pass, else None."""
+    # Writable as well as contiguous: numba compiles a kernel once more for each read-only
+    # argument (the learning controller's problem holds read-only arrays), which is not in
+    # the cache tools/compile_kernels.py fills (24 s on the first rollout in a fresh clone).
     try:
-        t = np.ascontiguousarray(t, dtype=float)
-        x0 = np.ascontiguousarray(np.atleast_2d(x0), dtype=float)
-        z = np.ascontiguousarray(z, dtype=float)
+        t = np.require(t, dtype=float, requirements=('C', 'W'))
+        x0 = np.require(np.atleast_2d(x0), dtype=float, requirements=('C', 'W'))
+        z = np.require(z, dtype=float, requirements=('C', 'W'))
     except (TypeError, ValueError):
         return None
     z = z[None] if z.ndim == 2 else z

@@ -22,7 +22,7 @@
   stream to a reader that lagged waited 6.1 s to be complete (a reader stopped while 2,000
   samples were written, then continued: 6.11 to 6.16 s in four runs), longer than the
   learning controller's 5 s rollout timeout (one fresh-clone CI run failed so: 544 of 601
-  joint_states within 5 s). With 0.1 s: 0.26 to 0.36 s. Heartbeats are only sent while a
+  joint_states within 5 s). With 0.1 s: 0.15 to 0.36 s. Heartbeats are only sent while a
   writer has unacknowledged samples. The planner's latency did not change (1,000 requests,
   interleaved: raw p50 3.1 and 2.8 ms with it, 4.1 and 3.5 ms without, on a slow hour).
   An earlier session measured the planner's end-to-end p50 at 107 and 133 ms with a 0.1 s
