@@ -10,7 +10,7 @@ import pytest
 from mtc_planner.core.arm import Arm, ArmParams
 from mtc_planner.core.forces import CallableForce, Spring
 from mtc_planner.core.hamiltonian import (HAVE_NUMBA, idx, KernelModel, Kernels, make_kernels,
-                                          resolve_backend)
+                                          resolve_backend, state_size)
 from mtc_planner.core.metrics import jerk_cost
 from mtc_planner.core.result import _HERMITE, NodeTrajectory
 from mtc_planner.core.tableaus import DOP853, RK4, TABLEAUS
@@ -342,3 +342,21 @@ def test_numpy_sampler_matches_hermite_and_arm_kinematics():
     acc = arm.hand_acceleration(q, qd, qdd)
     np.testing.assert_allclose(got['hand_acceleration'], acc, atol=1e-10)
     assert got['cost_jerk'] == pytest.approx(jerk_cost(ts, acceleration=acc), rel=1e-12)
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason='numba is not available')
+def test_warmup_compiles_what_the_python_entry_points_call():
+    # A kernel compiled again in a later process is not in the cache that
+    # tools/compile_kernels.py fills: 20 s or more on a fresh clone's first use.
+    from mtc_planner.core import hamiltonian
+    from mtc_planner.core.mtc import warmup
+    warmup()
+    entry = (hamiltonian._integrate_nb, hamiltonian._rhs_batch_nb)
+    compiled = [len(k.signatures) for k in entry]
+    kernels = make_kernels(Arm(ArmParams.uno1989_with_hand(), gravity=(0.0, 9.81)), 'numba')
+    y = np.random.default_rng(3).normal(0.0, 0.1, (4, state_size(3)))
+    kernels.rhs(np.zeros(4), y)
+    for h, nsteps in ((1e-3, 2), (np.full(4, 1e-3), np.full(4, 2))):   # scalars, then (B,)
+        for record in (False, True):
+            kernels.integrate(y, 0.0, h, nsteps, RK4, record=record)
+    assert [len(k.signatures) for k in entry] == compiled

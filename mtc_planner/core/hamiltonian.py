@@ -1221,7 +1221,7 @@ class Kernels:
 
     def rhs(self, t, y):
         """Return dY/dt, shape (B, 6n + 1), for states ``y`` (B, 6n + 1) at times ``t`` (B,)."""
-        y = np.ascontiguousarray(y, dtype=float)
+        y = np.require(y, dtype=float, requirements=('C', 'W'))
         self.nrhs += y.shape[0]
         if self.backend == 'numpy':
             t = np.broadcast_to(np.asarray(t, dtype=float), (y.shape[0],))
@@ -1336,9 +1336,12 @@ class Kernels:
             self.nrhs += tableau.stages * int(nsteps.sum())
             return integrate_numpy(self.model, y0, np.broadcast_to(t0, (rows,)),
                                    np.broadcast_to(h, (rows,)), nsteps, tableau, record)
-        y0 = np.ascontiguousarray(y0, dtype=float)
-        nsteps = np.ascontiguousarray(np.broadcast_to(nsteps, (rows,)), dtype=np.int64)
-        h = np.ascontiguousarray(np.broadcast_to(h, (rows,)), dtype=float)
+        # Writable copies: broadcast_to returns a read-only view when the shape is already
+        # (B,), and numba compiles the kernel once more for a read-only argument, outside
+        # the cache that tools/compile_kernels.py fills.
+        y0 = np.require(y0, dtype=float, requirements=('C', 'W'))
+        nsteps = np.array(np.broadcast_to(nsteps, (rows,)), dtype=np.int64)
+        h = np.array(np.broadcast_to(h, (rows,)), dtype=float)
         self.nrhs += tableau.stages * int(nsteps.sum())
         y_end = np.empty_like(y0)
         kmax = int(nsteps.max()) if rows else 0

@@ -26,14 +26,17 @@ import inspect
 import time
 import warnings
 
+import numpy as np
+
 from mtc_planner.core.arm import Arm, ArmParams
 from mtc_planner.core.continuation import continue_on_goal
 from mtc_planner.core.forces import Spring
-from mtc_planner.core.hamiltonian import HAVE_NUMBA
+from mtc_planner.core.hamiltonian import HAVE_NUMBA, make_kernels, state_size
 from mtc_planner.core.multiple_shooting import MultipleShooting
 from mtc_planner.core.problem import MovementProblem
 from mtc_planner.core.result import TorqueChangeResult
 from mtc_planner.core.shooting import PaperShooting
+from mtc_planner.core.tableaus import TABLEAUS
 
 __all__ = ['METHODS', 'DEFAULT_METHOD', 'plan_min_torque_change', 'solver_for', 'warmup']
 
@@ -128,4 +131,13 @@ def warmup() -> float:
     problem = MovementProblem(arm=Arm(ArmParams.uno1989_with_hand()), duration=0.3,
                               start_joints=(0.3, 1.2, 0.4), goal=(0.25, 0.5))
     plan_min_torque_change(problem, backend='auto' if HAVE_NUMBA else 'numpy')
+    if HAVE_NUMBA:
+        # The kernels' Python entry points, which the solves above reach only from inside
+        # compiled code: the paper's shooting scheme integrates through them (a fresh
+        # clone's first `mtc-plan --method shooting` compiled for 20 s without this).
+        kernels = make_kernels(arms[1], 'numba')
+        y = np.zeros((1, state_size(2)))
+        kernels.rhs(np.zeros(1), y)
+        for record in (False, True):
+            kernels.integrate(y, 0.0, 1e-3, 1, TABLEAUS['rk4'], record=record)
     return time.perf_counter() - t0
