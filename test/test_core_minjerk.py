@@ -308,6 +308,19 @@ def test_joint_trajectory_matches_kinematics_and_dynamics():
     np.testing.assert_allclose(arm.forward_kinematics(neg.q), res.position, atol=1e-13)
 
 
+def test_joint_trajectory_keeps_theta_1_continuous_where_atan2_wraps():
+    # The hand passes below-behind the shoulder: theta_1 crosses pi, where the inverse
+    # kinematics wraps it to -pi.
+    arm = Arm()
+    res = minimum_jerk([-0.3, -0.1], [-0.05, -0.45], 0.6)
+    assert np.max(np.abs(np.diff(arm.inverse_kinematics(res.position)[:, 0]))) > np.pi
+    jt = joint_trajectory(res, arm)
+    assert np.max(np.abs(np.diff(jt.q[:, 0]))) < 0.01
+    assert jt.q[-1, 0] > np.pi
+    np.testing.assert_allclose(arm.forward_kinematics(jt.q), res.position, atol=1e-13)
+    np.testing.assert_allclose(jt.torque, arm.inverse_dynamics(jt.q, jt.qd, jt.qdd, jt.t))
+
+
 def test_joint_trajectory_errors():
     arm = Arm()
     with pytest.raises(ValueError, match='unreachable'):

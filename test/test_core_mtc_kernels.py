@@ -351,12 +351,16 @@ def test_warmup_compiles_what_the_python_entry_points_call():
     from mtc_planner.core import hamiltonian
     from mtc_planner.core.mtc import warmup
     warmup()
-    entry = (hamiltonian._integrate_nb, hamiltonian._rhs_batch_nb)
+    entry = (hamiltonian._integrate_nb, hamiltonian._rhs_batch_nb,
+             hamiltonian._inverse_dynamics_nb)
     compiled = [len(k.signatures) for k in entry]
-    kernels = make_kernels(Arm(ArmParams.uno1989_with_hand(), gravity=(0.0, 9.81)), 'numba')
+    arm = Arm(ArmParams.uno1989_with_hand(), gravity=(0.0, 9.81))
+    kernels = make_kernels(arm, 'numba')
     y = np.random.default_rng(3).normal(0.0, 0.1, (4, state_size(3)))
     kernels.rhs(np.zeros(4), y)
     for h, nsteps in ((1e-3, 2), (np.full(4, 1e-3), np.full(4, 2))):   # scalars, then (B,)
         for record in (False, True):
             kernels.integrate(y, 0.0, h, nsteps, RK4, record=record)
+    q, qd, qdd = (y[:, k:k + 3] for k in (0, 3, 6))      # strided views: copied
+    kernels.inverse_dynamics(arm, np.zeros(4), q, qd, qdd)
     assert [len(k.signatures) for k in entry] == compiled

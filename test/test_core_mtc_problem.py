@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mtc_planner.core.arm import Arm, ArmParams
-from mtc_planner.core.forces import Spring
+from mtc_planner.core.forces import CallableForce, Spring
 from mtc_planner.core.mtc import METHODS, plan_min_torque_change, solver_for, warmup
 from mtc_planner.core.planner import MinJerkPlan, plan
 from mtc_planner.core.problem import MovementProblem
@@ -154,3 +154,16 @@ def test_warmup_runs_every_kernel_and_is_cheap_afterwards():
     second = warmup()
     assert first >= 0.0 and second < 5.0
     assert set(METHODS) == {'msn', 'shooting'}
+
+
+@pytest.mark.parametrize('force', [Spring(70.0, (0.1, 0.2)),
+                                   CallableForce(lambda p, v, t: -3.0 * v + np.r_[0.0, 1.0])])
+def test_min_jerk_torques_are_the_arms_inverse_dynamics(force):
+    # The planner takes them from the compiled kernels (the numpy model for a callable
+    # force): the same model as Arm.inverse_dynamics.
+    arm = Arm(gravity=(0.0, 9.81), payload_mass=0.4, hand_force=force)
+    res = plan(MovementProblem(arm=arm, duration=0.5, start=(0.0, 0.35), goal=(0.15, 0.45),
+                               via=[(0.1, 0.42)]), model='min-jerk')
+    expected = arm.inverse_dynamics(res.joint_positions, res.joint_velocities,
+                                    res.joint_accelerations, res.t)
+    np.testing.assert_allclose(res.torques, expected, rtol=1e-12, atol=1e-12)

@@ -1317,7 +1317,7 @@ class Kernels:
                 return _two_link_inverse_dynamics(self.model, *(np.asarray(a, dtype=float)
                                                                 for a in (q, qd, qdd)))
             return arm.inverse_dynamics(q, qd, qdd, t), arm.inertia_matrix(q)
-        q, qd, qdd = (np.ascontiguousarray(a, dtype=float) for a in (q, qd, qdd))
+        q, qd, qdd = (np.require(a, dtype=float, requirements=('C', 'W')) for a in (q, qd, qdd))
         z = np.empty_like(q)
         mass = np.empty(q.shape + (q.shape[1],))
         _inverse_dynamics_nb(q, qd, qdd, self.model.n, self.model.packed, self.model.has_force,

@@ -722,7 +722,8 @@ def minimum_jerk(start, goal, duration, via=None, via_times=None, *, start_veloc
                          via_times=knots * T, cost=cost / T ** 5, **samples, **info)
 
 
-def joint_trajectory(trajectory, arm, elbow: str = 'positive') -> JointTrajectory:
+def joint_trajectory(trajectory, arm, elbow: str = 'positive',
+                     inverse_dynamics=None) -> JointTrajectory:
     """
     Map a sampled hand trajectory to joint space and compute its torques.
 
@@ -739,6 +740,9 @@ def joint_trajectory(trajectory, arm, elbow: str = 'positive') -> JointTrajector
         The arm model.
     elbow : {'positive', 'negative'}
         Elbow branch of the inverse kinematics.
+    inverse_dynamics : callable, optional
+        ``(q, qd, qdd, t) -> z`` (N, n) N m, the torque of the same arm computed another
+        way (the planner passes its compiled kernels'); ``arm.inverse_dynamics`` by default.
 
     Returns
     -------
@@ -762,15 +766,44 @@ def joint_trajectory(trajectory, arm, elbow: str = 'positive') -> JointTrajector
             raise ValueError(f'trajectory {name} must have shape ({t.size}, 2), got {arr.shape}')
         arrays[name] = arr
     q = arm.inverse_kinematics(arrays['position'], elbow=elbow)
-    # atan2 wraps theta_1 at +-pi; a continuous angle keeps the joint path smooth.
-    q[:, 0] = np.unwrap(q[:, 0])
-    jac = arm.jacobian(q)
-    det = jac[:, 0, 0] * jac[:, 1, 1] - jac[:, 0, 1] * jac[:, 1, 0]
+    # atan2 wraps theta_1 at +-pi; a continuous angle keeps the joint path smooth (unwrap
+    # only where it wraps: it cost a sixth of a request's time on paths that never do).
+    if np.any(np.abs(np.diff(q[:, 0])) > np.pi):
+        q[:, 0] = np.unwrap(q[:, 0])
+    qd, qdd = _two_link_rates(arm.effective_params.length, t, q, arrays['velocity'],
+                              arrays['acceleration'])
+    torque = (arm.inverse_dynamics if inverse_dynamics is None else inverse_dynamics)(
+        q, qd, qdd, t)
+    return JointTrajectory(t=t, q=q, qd=qd, qdd=qdd, torque=torque)
+
+
+def _two_link_rates(length, t, q, velocity, acceleration) -> tuple:
+    """
+    Return qd = J^-1 v and qdd = J^-1 (a - Jdot qd) of a two-link arm, each (N, 2).
+
+    The 2 x 2 Jacobian and the hand's centripetal term Jdot qd written out: a batched
+    ``np.linalg.solve`` and the arm's general n-link Jacobians took 0.4 ms of a 0.6 s
+    request's 1.2 ms (the planner answers mostly minimum-jerk requests);
+    test_core_minjerk checks the result against the arm's own kinematics.
+    """
+    l1, l2 = float(length[0]), float(length[1])
+    phi2 = q[:, 0] + q[:, 1]
+    c1, s1, c2, s2 = np.cos(q[:, 0]), np.sin(q[:, 0]), np.cos(phi2), np.sin(phi2)
+    # J = [[a, b], [c, d]] = [[-l1 s1 - l2 s12, -l2 s12], [l1 c1 + l2 c12, l2 c12]].
+    b, d = -l2 * s2, l2 * c2
+    a, c = b - l1 * s1, d + l1 * c1
+    det = a * d - b * c
     if np.any(det == 0.0):
         k = int(np.flatnonzero(det == 0.0)[0])
         raise ValueError(f'trajectory passes a kinematic singularity at t={t[k]:.6g} s')
-    qd = np.linalg.solve(jac, arrays['velocity'][..., None])[..., 0]
-    bias = np.einsum('nij,nj->ni', arm.jacobian_dot(q, qd), qd)
-    qdd = np.linalg.solve(jac, (arrays['acceleration'] - bias)[..., None])[..., 0]
-    torque = arm.inverse_dynamics(q, qd, qdd, t)
-    return JointTrajectory(t=t, q=q, qd=qd, qdd=qdd, torque=torque)
+    qd = np.empty_like(q)
+    qd[:, 0] = (d * velocity[:, 0] - b * velocity[:, 1]) / det
+    qd[:, 1] = (a * velocity[:, 1] - c * velocity[:, 0]) / det
+    w1 = qd[:, 0] * qd[:, 0]
+    w2 = (qd[:, 0] + qd[:, 1]) ** 2
+    ax = acceleration[:, 0] + l1 * c1 * w1 + l2 * c2 * w2
+    ay = acceleration[:, 1] + l1 * s1 * w1 + l2 * s2 * w2
+    qdd = np.empty_like(q)
+    qdd[:, 0] = (d * ax - b * ay) / det
+    qdd[:, 1] = (a * ay - c * ax) / det
+    return qd, qdd

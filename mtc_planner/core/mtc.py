@@ -134,10 +134,13 @@ def warmup() -> float:
     if HAVE_NUMBA:
         # The kernels' Python entry points, which the solves above reach only from inside
         # compiled code: the paper's shooting scheme integrates through them (a fresh
-        # clone's first `mtc-plan --method shooting` compiled for 20 s without this).
+        # clone's first `mtc-plan --method shooting` compiled for 20 s without this), and
+        # the minimum-jerk plans take their torques from inverse_dynamics.
         kernels = make_kernels(arms[1], 'numba')
         y = np.zeros((1, state_size(2)))
         kernels.rhs(np.zeros(1), y)
         for record in (False, True):
             kernels.integrate(y, 0.0, 1e-3, 1, TABLEAUS['rk4'], record=record)
+        q = np.zeros((2, 2))
+        kernels.inverse_dynamics(arms[1], np.zeros(2), q, q, q)
     return time.perf_counter() - t0

@@ -21,6 +21,7 @@ import time
 import numpy as np
 from scipy.optimize import OptimizeResult
 
+from mtc_planner.core.hamiltonian import make_kernels
 from mtc_planner.core.minjerk import joint_trajectory, minimum_jerk
 from mtc_planner.core.mtc import plan_min_torque_change
 from mtc_planner.core.problem import MovementProblem
@@ -70,8 +71,16 @@ def _joint_plan(problem: MovementProblem, hand: dict, what: str):
     ``hand`` has ``t``, ``position``, ``velocity``, ``acceleration`` (SI); ``what`` names
     the path in the error raised where it leaves the workspace.
     """
+    kernels = make_kernels(problem.arm)
+
+    def inverse_dynamics(q, qd, qdd, t):
+        # The arm's model compiled (Arm.inverse_dynamics to round-off, at a tenth of its
+        # 0.3 ms for 601 samples).
+        return kernels.inverse_dynamics(problem.arm, t, q, qd, qdd)[0]
+
     try:
-        joints = joint_trajectory(hand, problem.arm, elbow=problem.elbow)
+        joints = joint_trajectory(hand, problem.arm, elbow=problem.elbow,
+                                  inverse_dynamics=inverse_dynamics)
     except ValueError as exc:
         # The straight (or via-point) hand path can cross the hole round the shoulder even
         # when its ends are reachable: say which path, not only which sample.
