@@ -1,7 +1,7 @@
 # Copyright 2026 mtc_planner developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Tests of the reproduction's computations (mtc_planner.core.reproduction), without drawing.
+Tests of the reproduction's computations (core.reproduction and its figures), without drawing.
 
 The claims are recomputed here from the planners and metrics directly (not through the
 Reproduction's cache) and compared with the claim rows; the geometry helpers are checked
@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from mtc_planner.core import reproduction as R
+from mtc_planner.core import figures_flash, figures_uno, reproduction as R
+from mtc_planner.core.figures import FIGURES
 from mtc_planner.core.arm import Arm
 from mtc_planner.core.metrics import chord_deviation, hand_speed, number_of_speed_peaks
 from mtc_planner.core.minjerk import minimum_jerk, optimal_via_time
@@ -25,7 +26,8 @@ from mtc_planner.core.planner import plan
 from mtc_planner.core.problem import MovementProblem
 from mtc_planner.core.targets import MOVEMENTS, SPRING_ANCHOR, SPRING_STIFFNESS, TARGETS
 
-SOURCE = Path(R.__file__)
+# The modules whose Claim(...) calls are checked (the figures and the framework).
+SOURCES = [Path(m.__file__) for m in (R, figures_uno, figures_flash)]
 
 
 @pytest.fixture(scope='module')
@@ -67,7 +69,7 @@ def test_every_claim_has_its_fields_and_a_bool_verdict(rep):
         assert c['paper'] in R.PAPERS
         assert isinstance(c['holds'], bool)
         assert isinstance(c['numbers'], dict) and c['numbers'], c['claim']
-        assert c['key'] in R.FIGURES
+        assert c['key'] in FIGURES
     assert summary['claims_hold'] == sum(c['holds'] for c in summary['claims'])
     # Both outcomes occur: the verdicts are not all the same constant.
     assert 0 < summary['claims_hold'] < summary['claims_total']
@@ -78,15 +80,15 @@ def test_every_claim_has_its_fields_and_a_bool_verdict(rep):
 
 
 def test_no_claim_verdict_is_a_literal():
-    tree = ast.parse(SOURCE.read_text())
-    calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call)
-             and getattr(n.func, 'id', None) == 'Claim']
+    calls = [(path.name, n) for path in SOURCES for n in ast.walk(ast.parse(path.read_text()))
+             if isinstance(n, ast.Call) and getattr(n.func, 'id', None) == 'Claim']
     assert len(calls) >= 30
-    for call in calls:
-        assert len(call.args) <= 4, f'line {call.lineno}: holds passed by position'
+    for name, call in calls:
+        assert len(call.args) <= 4, f'{name} line {call.lineno}: holds passed by position'
         holds = [k.value for k in call.keywords if k.arg == 'holds']
-        assert holds, f'line {call.lineno}: Claim without holds='
-        assert not isinstance(holds[0], ast.Constant), f'line {call.lineno}: literal holds'
+        assert holds, f'{name} line {call.lineno}: Claim without holds='
+        assert not isinstance(holds[0], ast.Constant), \
+            f'{name} line {call.lineno}: literal holds'
 
 
 def test_standard_tables_carry_the_required_columns(rep):
@@ -105,7 +107,7 @@ def test_standard_tables_carry_the_required_columns(rep):
 # ----------------------------------------------------------------------------- recomputed
 def test_fig3_straightness_recomputed(rep):
     claim = _claim(rep, 'uno_fig3', 'in front of the body are roughly straight')
-    for name, label in R._FIG3:
+    for name, label in figures_uno._FIG3:
         res = _independent_tc(name)
         chord = np.linalg.norm(np.subtract(MOVEMENTS[name].goal, MOVEMENTS[name].start))
         rel = abs(chord_deviation(res.hand)) / chord

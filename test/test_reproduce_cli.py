@@ -14,7 +14,8 @@ import struct
 import pytest
 
 from mtc_planner.cli import reproduce
-from mtc_planner.core.reproduction import FIGURES, Reproduction, Settings
+from mtc_planner.core.figures import FIGURES
+from mtc_planner.core.reproduction import Reproduction, Settings
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / 'docs' / 'figures'

@@ -30,10 +30,11 @@ import numpy as np
 
 from mtc_planner.core.metrics import hand_speed
 from mtc_planner.core.mtc import warmup
-from mtc_planner.core.reproduction import (CURVATURE_MIN_SPEED, FIG9_GAMMA, FIGURES, MJ,
-                                           Reproduction,
+from mtc_planner.core.figures import FIGURES
+from mtc_planner.core.reproduction import (CURVATURE_MIN_SPEED, FIG9_GAMMA, MJ, Reproduction,
                                            Settings, SPRING_FORCE_PAPER, SWEEP_CHORDS, TC,
-                                           TARGETS, VIA_OFFSET, VMAX_CONSTANT, VMAX_MEASURED)
+                                           VMAX_CONSTANT, VMAX_MEASURED)
+from mtc_planner.core.targets import TARGETS, VIA_OFFSET
 
 __all__ = ['main', 'build_parser', 'render_readme', 'DRAW']
 

@@ -20,7 +20,7 @@ ending at rest at C at t_s + T2:
 The experiment is a movement of the target set (:mod:`~mtc_planner.core.targets`): T4 -> T6
 (0.6 s, lateral) with the target jumping to T2 (forward, between them) at 50, 100 and 200 ms;
 the second movement takes T2 = 0.6 s, as long as a movement of the set. Everything here is
-numbers; :mod:`~mtc_planner.core.reproduction` turns them into claims and ``mtc-reproduce``
+numbers; :mod:`~mtc_planner.core.figures_flash` turns them into claims and ``mtc-reproduce``
 draws them.
 """
 

@@ -9,7 +9,7 @@ this computes, from one start posture, the minimum torque-change movements to a 
 goals with the final posture free (:mod:`~mtc_planner.core.free_posture`), and for one goal
 the sweep of C_T over the final orientation of the last link with the posture otherwise
 fixed (the rest of the arm reaching the wrist point, same elbow branch): the chosen posture
-should sit at the sweep's minimum. Numbers only; :mod:`~mtc_planner.core.reproduction` wraps
+should sit at the sweep's minimum. Numbers only; :mod:`~mtc_planner.core.figures_uno` wraps
 them as a figure and ``mtc-reproduce`` draws it.
 """
 

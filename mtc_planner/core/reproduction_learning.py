@@ -8,7 +8,7 @@ model; here the learning controller (:mod:`mtc_planner.core.ilc`) learns the via
 movement T3 -> P1 -> T5 of Fig. 5 on the in-process plant, from alpha = 0, without a model,
 and the figure shows the hand paths and speed profiles of its iterations against the
 planner's optimum, with the learned passage time. Hooked into
-:data:`mtc_planner.core.reproduction.FIGURES` as ``uno_fig9_via``.
+:data:`mtc_planner.core.figures.FIGURES` as ``uno_fig9_via``.
 """
 
 from __future__ import annotations
