@@ -314,7 +314,7 @@ class Arm:
     """
 
     __slots__ = ('_params', '_env', '_eff', '_n', '_c', '_beta', '_length', '_visc', '_two',
-                 '_spring')
+                 '_spring', '_reach')
 
     def __init__(self, params: Optional[ArmParams] = None, gravity=(0.0, 0.0),
                  payload_mass: float = 0.0, hand_force: Optional[HandForce] = None):
@@ -336,6 +336,8 @@ class Arm:
             arr.setflags(write=False)
         self._params, self._env, self._eff, self._n = params, env, eff, n
         self._c, self._beta, self._length, self._visc = c, beta, eff.length, eff.viscosity
+        total = float(eff.length.sum())
+        self._reach = (max(0.0, 2.0 * float(eff.length.max()) - total), total)
         # Plain-float constants of the closed-form two-link path (single samples): numpy's
         # per-call overhead dominates for 2 x 2 arrays, so it works on Python floats.
         self._two = None
@@ -401,9 +403,7 @@ class Arm:
         Any n: the arm folds back to max(0, 2 L_longest - sum L) and stretches to sum L
         (|L1 - L2| and L1 + L2 for two links).
         """
-        length = self._length
-        total = float(length.sum())
-        return max(0.0, 2.0 * float(length.max()) - total), total
+        return self._reach
 
     def __repr__(self):
         """Summarise the model."""

@@ -240,6 +240,8 @@ class MovementProblem:
         for value in derived.values():
             value.setflags(write=False)
         self._derived.update(derived)
+        # Read on every plan (the minimum-jerk planner asks twice): computed once.
+        self._derived['at_rest'] = not (np.any(qd0) or np.any(qdd0))
 
     @classmethod
     def from_state(cls, arm: Arm, state, *, duration: float, goal=None, goal_joints=None,
@@ -333,7 +335,7 @@ class MovementProblem:
     @property
     def at_rest(self) -> bool:
         """Return whether the start is at rest with its holding torque (zero acceleration)."""
-        return not (np.any(self.qd0) or np.any(self.qdd0))
+        return self._derived['at_rest']
 
     @property
     def hand_start_velocity(self) -> np.ndarray:
