@@ -9,6 +9,7 @@ action with feedback and cancel, the ``goal`` topic executed on the simulator, p
 validation; the last tests stop nodes with SIGINT and SIGTERM and check their exit codes.
 """
 
+import itertools
 import json
 import math
 from pathlib import Path
@@ -16,6 +17,7 @@ import re
 import signal
 import subprocess
 import sys
+import time
 
 from geometry_msgs.msg import Point, PointStamped
 from mtc_planner_msgs.action import PlanMovement
@@ -223,27 +225,53 @@ def _action_client(system):
     return client
 
 
-def test_action_reports_feedback_and_its_result(system):
-    client = _action_client(system)
-    # The goal services can match before the feedback topic does, and a solve of a
-    # millisecond publishes all its feedback at once: one goal first lets discovery finish.
-    warm_up = client.send_goal_async(PlanMovement.Goal(request=request('action-warm-up')))
-    warm_handle = system.graph.spin_until(lambda: warm_up.done() and warm_up.result(),
-                                          'the warm-up goal to be accepted')
-    warm_result = warm_handle.get_result_async()
-    system.graph.spin_until(warm_result.done, 'the warm-up result')
-    feedback = []
+def _goal_with_feedback(system, client, goal_request, feedback, wait):
+    """
+    Send one goal and collect its feedback into ``feedback`` before asking for its result.
+
+    rclpy's ActionClient drops a goal's feedback callback once its result has arrived, and
+    the planner sends the feedback just before the result (when the solve ends): a result
+    asked for at once can arrive in the same wait as the feedback and discard it. So the
+    result is asked for only after ``wait`` (``Graph.spin_until`` arguments) held or timed
+    out; returns (whether it held, the result response).
+    """
     goal_future = client.send_goal_async(
-        PlanMovement.Goal(request=request('action', model='min-torque-change')),
+        PlanMovement.Goal(request=goal_request),
         feedback_callback=lambda msg: feedback.append(msg.feedback))
     handle = system.graph.spin_until(lambda: goal_future.done() and goal_future.result(),
                                      'the goal to be accepted')
+    try:
+        system.graph.spin_until(*wait)
+        held = True
+    except TimeoutError:
+        held = False
     result_future = handle.get_result_async()
     system.graph.spin_until(result_future.done, 'the action result')
-    assert result_future.result().status == 4  # GoalStatus.STATUS_SUCCEEDED
-    result = result_future.result().result.result
+    return held, result_future.result()
+
+
+def test_action_reports_feedback_and_its_result(system):
+    client = _action_client(system)
+    # The goal services can match before the feedback topic does, and feedback sent before
+    # the planner's writer has matched this client's reader is lost: warm-up goals until
+    # one's feedback arrives.
+    deadline = time.monotonic() + TIMEOUT
+    for k in itertools.count():
+        warm = []
+        held, _ = _goal_with_feedback(
+            system, client, request(f'action-warm-up-{k}', model='min-torque-change'), warm,
+            (lambda: warm, 'warm-up feedback', 2.0))
+        if held:
+            break
+        assert time.monotonic() < deadline, f'no feedback from {k + 1} warm-up goals'
+    feedback = []
+    goal = request('action', model='min-torque-change')
+    held, done = _goal_with_feedback(system, client, goal, feedback,
+                                     (lambda: len(feedback) >= 2, 'feedback'))
+    assert held, feedback
+    assert done.status == 4  # GoalStatus.STATUS_SUCCEEDED
+    result = done.result.result
     assert result.status == PlanResult.STATUS_SUCCESS and result.iterations >= 1
-    system.graph.spin_until(lambda: len(feedback) >= 2, 'feedback')
     residuals = [f.residual for f in feedback]
     assert [f.iteration for f in feedback] == list(range(len(feedback)))
     assert all(math.isfinite(r) for r in residuals) and residuals[-1] < residuals[0]

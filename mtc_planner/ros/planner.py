@@ -14,7 +14,10 @@ Interface (names relative to the node's namespace, so namespaces and remaps appl
   frame_id is the request id), once no request waits in the queue: of a burst, the newest;
 - serves ``compute_plan`` (mtc_planner_msgs/ComputePlan) and the ``plan_movement`` action
   (mtc_planner_msgs/PlanMovement: feedback with the solver's iterations and residuals, and
-  cancellation);
+  cancellation). The compiled solver iterates without calling back, so the feedback is sent
+  when the solve ends, just before the result; rclpy's ActionClient drops a goal's feedback
+  that it takes with or after the result, so a client that wants the feedback asks for the
+  result once the feedback is in (as test_ros_planner does);
 - subscribes ``goal`` (geometry_msgs/PointStamped, hand position m, z ignored), ``joint_states``
   (sensor_msgs/JointState, the measured arm) and ``rollout_status``
   (mtc_planner_msgs/RolloutStatus), and publishes ``torque_profile`` (JointTrajectory,
